@@ -1,0 +1,30 @@
+# Warnings and optimisation flags shared by every target of the project.
+function(rgbds_target_defaults target)
+  target_compile_options(${target} PRIVATE
+    $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wno-unused-parameter>)
+  if(RGBDS_NATIVE)
+    target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+  endif()
+endfunction()
+
+# rgbds_library(NAME SOURCES ... PUBLIC_DEPS ... PRIVATE_DEPS ...)
+# One module = one library target; its public headers live in include/rgbds/<module>/.
+function(rgbds_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  rgbds_target_defaults(${name})
+endfunction()
+
+# rgbds_test(NAME SOURCES ... DEPS ...): one GoogleTest executable registered with ctest.
+# Tests find the shared data through RGBDS_SHARED_DATA (skipped with a message when absent).
+function(rgbds_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  rgbds_target_defaults(${name})
+  target_compile_definitions(${name} PRIVATE
+    RGBDS_SHARED_DATA="${RGBDS_SHARED_DATA}" RGBDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()

@@ -1,0 +1,121 @@
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "rgbds/core/camera.h"
+
+namespace rgbds {
+
+// Settings are read from one YAML file: an ORB-SLAM3 RGB-D settings file (File.version "1.0")
+// unchanged, plus this project's own sections (Dataset.*, Gaussian.*, Eval.*) as further dotted
+// keys in the same file. The file is parsed once, in settings.cc, into these structs; every field
+// has a default and one comment, and Check() throws rgbds::Error naming the key and the expectation.
+
+// ORB-SLAM3's Camera.* / Camera1.* keys.
+struct CameraOptions {
+  // Camera.type; only "PinHole" is supported for RGB-D.
+  std::string type = "PinHole";
+  // Camera1.fx/fy/cx/cy, Camera.width/height and the optional Camera1.k1 k2 p1 p2 k3.
+  PinholeCamera camera;
+  // Camera.newWidth/newHeight: rescale the input images to this size (0 = keep).
+  int new_width = 0;
+  int new_height = 0;
+  // Camera.fps: frame rate, used for timestamps of layouts without any and for --realtime.
+  double fps = 30.0;
+  // Camera.RGB: true when the images are stored RGB (1), false for BGR (0).
+  bool rgb_order = true;
+
+  // The camera after the optional rescale to newWidth x newHeight.
+  PinholeCamera EffectiveCamera() const;
+  void Check() const;
+};
+
+// ORB-SLAM3's RGBD.* / Stereo.* keys.
+struct RgbdOptions {
+  // RGBD.DepthMapFactor: stored depth value per metre (5000 for TUM, 1000 for millimetres).
+  double depth_map_factor = 1000.0;
+  // Stereo.ThDepth: close/far threshold in units of the baseline (close points < ThDepth * b).
+  double th_depth = 40.0;
+  // Stereo.b: virtual stereo baseline in metres (bf = b * fx).
+  double baseline = 0.08;
+
+  void Check() const;
+};
+
+// ORB-SLAM3's ORBextractor.* keys.
+struct OrbOptions {
+  int n_features = 1000;      // ORBextractor.nFeatures
+  double scale_factor = 1.2;  // ORBextractor.scaleFactor, between pyramid levels
+  int n_levels = 8;           // ORBextractor.nLevels
+  int ini_th_fast = 20;       // ORBextractor.iniThFAST
+  int min_th_fast = 7;        // ORBextractor.minThFAST, used where a cell finds nothing at ini
+
+  void Check() const;
+};
+
+// This project's Dataset.* keys.
+struct DatasetOptions {
+  // Dataset.layout: auto, replica-nice, replica-semantic-nerf, replica-sgs, scannet, tum, 7scenes.
+  std::string layout = "auto";
+  // Dataset.maxTimeDifference: TUM rgb/depth/ground-truth association limit in seconds.
+  double max_time_difference = 0.02;
+  // Dataset.associationFile: optional TUM association file (relative to the dataset folder).
+  std::string association_file;
+  // Dataset.scannetLabelMap: optional scannetv2-labels.combined.tsv (ScanNet ids -> NYU40).
+  std::string scannet_label_map;
+
+  void Check() const;
+};
+
+// This project's Gaussian.* keys (GaussianMapping). Later modules extend this section.
+struct GaussianOptions {
+  int pyramid_levels = 3;         // Gaussian.pyramidLevels: image pyramid levels (coarse to fine)
+  double lambda_rgb = 0.2;        // Gaussian.lambdaRgb: SSIM weight of the RGB loss
+  double lambda_semantic = 0.2;   // Gaussian.lambdaSemantic: SSIM weight of the semantic loss
+  bool use_depth = true;          // Gaussian.useDepth: depth L1 term on/off
+  bool use_semantic = true;       // Gaussian.useSemantic: semantic term on/off
+  int sh_degree = 0;              // Gaussian.shDegree: colour SH degree 0..3
+  int iterations_per_keyframe = 50;  // Gaussian.iterationsPerKeyframe
+  int max_gaussians = 2000000;    // Gaussian.maxGaussians: capacity limit
+
+  void Check() const;
+};
+
+// This project's Eval.* keys.
+struct EvalOptions {
+  // Eval.maxTimeDifference: trajectory association limit in seconds (TUM's evaluate_ate default).
+  double max_time_difference = 0.02;
+  // Eval.protocol: which frames image metrics use: every-N, all, keyframes, non-keyframes.
+  std::string protocol = "every-5";
+
+  void Check() const;
+};
+
+struct Settings {
+  std::filesystem::path source;  // the file these settings were read from ("" for defaults)
+  bool has_camera = false;       // whether the file gave camera intrinsics
+  CameraOptions camera;
+  RgbdOptions rgbd;
+  OrbOptions orb;
+  DatasetOptions dataset;
+  GaussianOptions gaussian;
+  EvalOptions eval;
+  // Non-fatal findings (unknown keys); also logged as warnings when the file is read.
+  std::vector<std::string> warnings;
+
+  // Throws rgbds::Error naming the source file and the offending key.
+  void Check() const;
+};
+
+// Reads and checks a settings file. Throws rgbds::Error naming the file, the key, the value and
+// what was expected for: unreadable files, YAML syntax errors, a missing required key
+// (Camera1.fx/fy/cx/cy, Camera.width/height, RGBD.DepthMapFactor when any Camera1 key is given),
+// a wrong type (e.g. a float where ORB-SLAM3 expects an int) and out-of-range values.
+Settings LoadSettings(const std::filesystem::path& path);
+
+// The same from text; `source_name` is used in messages.
+Settings ParseSettings(const std::string& yaml_text, const std::string& source_name);
+
+}  // namespace rgbds

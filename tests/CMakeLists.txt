@@ -1,0 +1,5 @@
+add_subdirectory(core)
+add_subdirectory(io)
+add_subdirectory(synth)
+add_subdirectory(eval)
+add_subdirectory(app)

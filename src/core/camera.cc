@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/LU>
+
 #include "rgbds/core/error.h"
 
 namespace rgbds {
@@ -88,7 +90,7 @@ Eigen::Vector2d PinholeCamera::Undistort(const Eigen::Vector2d& distorted_pixel)
       shifted[axis] += kStep;
       jacobian.col(axis) = (DistortNormalized(distortion_, shifted) - target - residual) / kStep;
     }
-    xy -= jacobian.lu().solve(residual);
+    xy -= jacobian.inverse() * residual;
   }
   return {fx_ * xy.x() + cx_, fy_ * xy.y() + cy_};
 }

@@ -96,6 +96,7 @@ struct EvalOptions {
 struct Settings {
   std::filesystem::path source;  // the file these settings were read from ("" for defaults)
   bool has_camera = false;       // whether the file gave camera intrinsics
+  bool orb_slam3_style = true;   // Camera1.* / RGBD.* keys (false: ORB-SLAM2-era Camera.* keys)
   CameraOptions camera;
   RgbdOptions rgbd;
   OrbOptions orb;

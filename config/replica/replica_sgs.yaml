@@ -1,0 +1,37 @@
+%YAML:1.0
+# Replica, SGS-SLAM release (frames/, depths/, semantics_id/, semantics_color/, traj.txt).
+# Its own configs disagree on resolution and depth scale (1200x680 / 6553.5 vs 640x480 / 1000):
+# check the scale of your copy; this file is for the 1200x680 / 6553.5 renderings.
+File.version: "1.0"
+
+Camera.type: "PinHole"
+Camera1.fx: 600.0
+Camera1.fy: 600.0
+Camera1.cx: 599.5
+Camera1.cy: 339.5
+Camera.width: 1200
+Camera.height: 680
+Camera.fps: 30
+Camera.RGB: 1
+
+RGBD.DepthMapFactor: 6553.5
+Stereo.ThDepth: 50.0
+Stereo.b: 0.08
+
+ORBextractor.nFeatures: 1600
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+Dataset.layout: "replica-sgs"
+
+# --- GaussianMapping (this project) -----------------------------------------------------------
+Gaussian.pyramidLevels: 3
+Gaussian.lambdaRgb: 0.2
+Gaussian.lambdaSemantic: 0.2
+Gaussian.useDepth: 1
+Gaussian.useSemantic: 1
+
+# --- Evaluation (this project) ----------------------------------------------------------------
+Eval.maxTimeDifference: 0.02
+Eval.protocol: "every-5"

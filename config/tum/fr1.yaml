@@ -1,0 +1,42 @@
+%YAML:1.0
+# TUM RGB-D freiburg1 sequences (Kinect 1 of fr1). Published intrinsics and distortion:
+# https://cvg.cit.tum.de/data/datasets/rgbd-dataset/file_formats
+File.version: "1.0"
+
+Camera.type: "PinHole"
+Camera1.fx: 517.3
+Camera1.fy: 516.5
+Camera1.cx: 318.6
+Camera1.cy: 255.3
+Camera1.k1: 0.2624
+Camera1.k2: -0.9531
+Camera1.p1: -0.0054
+Camera1.p2: 0.0026
+Camera1.k3: 1.1633
+Camera.width: 640
+Camera.height: 480
+Camera.fps: 30
+Camera.RGB: 1
+
+RGBD.DepthMapFactor: 5000.0
+Stereo.ThDepth: 40.0
+Stereo.b: 0.0773
+
+ORBextractor.nFeatures: 1000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+Dataset.layout: "tum"
+Dataset.maxTimeDifference: 0.02
+
+# --- GaussianMapping (this project) -----------------------------------------------------------
+Gaussian.pyramidLevels: 3
+Gaussian.lambdaRgb: 0.2
+Gaussian.lambdaSemantic: 0.2
+Gaussian.useDepth: 1
+Gaussian.useSemantic: 0
+
+# --- Evaluation (this project) ----------------------------------------------------------------
+Eval.maxTimeDifference: 0.02
+Eval.protocol: "every-5"

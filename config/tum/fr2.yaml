@@ -1,0 +1,41 @@
+%YAML:1.0
+# TUM RGB-D freiburg2 sequences. Published intrinsics and distortion.
+File.version: "1.0"
+
+Camera.type: "PinHole"
+Camera1.fx: 520.9
+Camera1.fy: 521.0
+Camera1.cx: 325.1
+Camera1.cy: 249.7
+Camera1.k1: 0.2312
+Camera1.k2: -0.7849
+Camera1.p1: -0.0033
+Camera1.p2: -0.0001
+Camera1.k3: 0.9172
+Camera.width: 640
+Camera.height: 480
+Camera.fps: 30
+Camera.RGB: 1
+
+RGBD.DepthMapFactor: 5000.0
+Stereo.ThDepth: 40.0
+Stereo.b: 0.0768
+
+ORBextractor.nFeatures: 1000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+Dataset.layout: "tum"
+Dataset.maxTimeDifference: 0.02
+
+# --- GaussianMapping (this project) -----------------------------------------------------------
+Gaussian.pyramidLevels: 3
+Gaussian.lambdaRgb: 0.2
+Gaussian.lambdaSemantic: 0.2
+Gaussian.useDepth: 1
+Gaussian.useSemantic: 0
+
+# --- Evaluation (this project) ----------------------------------------------------------------
+Eval.maxTimeDifference: 0.02
+Eval.protocol: "every-5"

@@ -1,0 +1,36 @@
+%YAML:1.0
+# TUM RGB-D freiburg3 sequences (images already undistorted by the publishers).
+File.version: "1.0"
+
+Camera.type: "PinHole"
+Camera1.fx: 535.4
+Camera1.fy: 539.2
+Camera1.cx: 320.1
+Camera1.cy: 247.6
+Camera.width: 640
+Camera.height: 480
+Camera.fps: 30
+Camera.RGB: 1
+
+RGBD.DepthMapFactor: 5000.0
+Stereo.ThDepth: 40.0
+Stereo.b: 0.0747
+
+ORBextractor.nFeatures: 1000
+ORBextractor.scaleFactor: 1.2
+ORBextractor.nLevels: 8
+ORBextractor.iniThFAST: 20
+ORBextractor.minThFAST: 7
+Dataset.layout: "tum"
+Dataset.maxTimeDifference: 0.02
+
+# --- GaussianMapping (this project) -----------------------------------------------------------
+Gaussian.pyramidLevels: 3
+Gaussian.lambdaRgb: 0.2
+Gaussian.lambdaSemantic: 0.2
+Gaussian.useDepth: 1
+Gaussian.useSemantic: 0
+
+# --- Evaluation (this project) ----------------------------------------------------------------
+Eval.maxTimeDifference: 0.02
+Eval.protocol: "every-5"

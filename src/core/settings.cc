@@ -1,0 +1,359 @@
+#include "rgbds/core/settings.h"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <unordered_set>
+
+#include <yaml-cpp/yaml.h>
+
+#include "rgbds/core/error.h"
+#include "rgbds/core/logging.h"
+
+namespace rgbds {
+namespace {
+
+// Reads typed values out of the flat dotted-key map of an ORB-SLAM3 settings file, remembering
+// which keys were consumed so that the rest can be reported as unknown.
+class KeyReader {
+ public:
+  KeyReader(const YAML::Node& root, std::string source) : root_(root), source_(std::move(source)) {}
+
+  bool Has(const std::string& key) const { return static_cast<bool>(root_[key]); }
+
+  // Reads `key` into `value` when present; returns whether it was present. Throws rgbds::Error
+  // for a value of the wrong type.
+  bool Read(const std::string& key, double* value) { return ReadScalar(key, value, "a number"); }
+  bool Read(const std::string& key, int* value) {
+    return ReadScalar(key, value, "an integer (ORB-SLAM3 reads this key as int: write e.g. 30, not 30.0)");
+  }
+  bool Read(const std::string& key, std::string* value) {
+    return ReadScalar(key, value, "a string");
+  }
+  bool Read(const std::string& key, bool* value) {
+    const YAML::Node node = Find(key);
+    if (!node) return false;
+    const std::string text = node.Scalar();
+    if (text == "1" || text == "true" || text == "True") {
+      *value = true;
+    } else if (text == "0" || text == "false" || text == "False") {
+      *value = false;
+    } else {
+      Fail(key, node, "a boolean (0, 1, true or false)");
+    }
+    return true;
+  }
+
+  template <typename T>
+  void Require(const std::string& key, T* value, const std::string& why) {
+    if (!Read(key, value)) {
+      ThrowError("{}: required key '{}' is missing; expected {}", source_, key, why);
+    }
+  }
+
+  // Marks every key with one of these prefixes as known without reading it.
+  void IgnorePrefix(const std::string& prefix) { ignored_prefixes_.push_back(prefix); }
+
+  std::vector<std::string> UnknownKeys() const {
+    std::vector<std::string> unknown;
+    for (const auto& entry : root_) {
+      const std::string key = entry.first.as<std::string>();
+      if (used_.count(key) != 0) continue;
+      bool ignored = false;
+      for (const std::string& prefix : ignored_prefixes_) {
+        ignored = ignored || key.rfind(prefix, 0) == 0;
+      }
+      if (!ignored) unknown.push_back(key);
+    }
+    return unknown;
+  }
+
+ private:
+  YAML::Node Find(const std::string& key) {
+    used_.insert(key);
+    const YAML::Node node = root_[key];
+    if (node && !node.IsScalar()) Fail(key, node, "a single value");
+    return node;
+  }
+
+  template <typename T>
+  bool ReadScalar(const std::string& key, T* value, const char* expected) {
+    const YAML::Node node = Find(key);
+    if (!node) return false;
+    // A quoted scalar (tag "!") is a string: ORB-SLAM3's cv::FileStorage rejects "517.3" for fx.
+    const bool quoted = node.Tag() == "!";
+    if constexpr (!std::is_same_v<T, std::string>) {
+      if (quoted) Fail(key, node, expected);
+    }
+    try {
+      *value = node.as<T>();
+    } catch (const YAML::Exception&) {
+      Fail(key, node, expected);
+    }
+    if constexpr (std::is_same_v<T, double>) {
+      if (!std::isfinite(*value)) Fail(key, node, "a finite number");
+    }
+    return true;
+  }
+
+  [[noreturn]] void Fail(const std::string& key, const YAML::Node& node, const std::string& expected) {
+    const std::string text = node.IsScalar() ? "'" + node.Scalar() + "'" : "a list or map";
+    ThrowError("{}:{}: key '{}' is {}, expected {}", source_, node.Mark().line + 1, key, text,
+               expected);
+  }
+
+  YAML::Node root_;
+  std::string source_;
+  std::unordered_set<std::string> used_;
+  std::vector<std::string> ignored_prefixes_;
+};
+
+void ParseCamera(KeyReader& reader, Settings* settings) {
+  CameraOptions& camera = settings->camera;
+  // ORB-SLAM3 (File.version "1.0") writes Camera1.*; ORB-SLAM2-era files write Camera.* — both
+  // are still in circulation, so both are read (Camera1.* wins).
+  const bool new_style = reader.Has("File.version") || reader.Has("Camera1.fx") ||
+                         reader.Has("Camera1.fy") || reader.Has("Camera1.cx") ||
+                         reader.Has("Camera1.cy");
+  settings->orb_slam3_style = new_style;
+  const std::string prefix = new_style ? "Camera1." : "Camera.";
+  const bool any_intrinsic = reader.Has(prefix + "fx") || reader.Has(prefix + "fy") ||
+                             reader.Has(prefix + "cx") || reader.Has(prefix + "cy");
+  reader.Read("Camera.type", &camera.type);
+  if (!any_intrinsic) {
+    // Dataset-only or evaluation-only settings: the layout provides the camera.
+    for (const char* key : {"Camera.width", "Camera.height"}) {
+      int ignored = 0;
+      if (reader.Read(key, &ignored)) {
+        ThrowError("{}: '{}' is given without intrinsics; expected {}fx/fy/cx/cy as well",
+                   settings->source.string(), key, prefix);
+      }
+    }
+    return;
+  }
+  settings->has_camera = true;
+  const char* why = "camera intrinsics with fx, fy, cx, cy, width and height";
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  int width = 0, height = 0;
+  reader.Require(prefix + "fx", &fx, why);
+  reader.Require(prefix + "fy", &fy, why);
+  reader.Require(prefix + "cx", &cx, why);
+  reader.Require(prefix + "cy", &cy, why);
+  reader.Require("Camera.width", &width, why);
+  reader.Require("Camera.height", &height, why);
+  Distortion distortion;
+  reader.Read(prefix + "k1", &distortion.k1);
+  reader.Read(prefix + "k2", &distortion.k2);
+  reader.Read(prefix + "p1", &distortion.p1);
+  reader.Read(prefix + "p2", &distortion.p2);
+  reader.Read(prefix + "k3", &distortion.k3);
+  camera.camera = PinholeCamera(width, height, fx, fy, cx, cy, distortion);
+  reader.Read("Camera.newWidth", &camera.new_width);
+  reader.Read("Camera.newHeight", &camera.new_height);
+  reader.Read("Camera.fps", &camera.fps);
+  int rgb_order = camera.rgb_order ? 1 : 0;
+  reader.Read("Camera.RGB", &rgb_order);
+  if (rgb_order != 0 && rgb_order != 1) {
+    ThrowError("{}: key 'Camera.RGB' is {}, expected 0 (BGR) or 1 (RGB)", settings->source.string(),
+               rgb_order);
+  }
+  camera.rgb_order = rgb_order == 1;
+}
+
+void ParseRgbd(KeyReader& reader, Settings* settings) {
+  RgbdOptions& rgbd = settings->rgbd;
+  const char* why = "the stored depth value per metre for RGB-D input (e.g. 5000 for TUM)";
+  if (settings->has_camera) {
+    reader.Require(settings->orb_slam3_style ? "RGBD.DepthMapFactor" : "DepthMapFactor",
+                   &rgbd.depth_map_factor, why);
+  } else if (!reader.Read("RGBD.DepthMapFactor", &rgbd.depth_map_factor)) {
+    reader.Read("DepthMapFactor", &rgbd.depth_map_factor);
+  }
+  if (!reader.Read("Stereo.ThDepth", &rgbd.th_depth)) reader.Read("ThDepth", &rgbd.th_depth);
+  if (!reader.Read("Stereo.b", &rgbd.baseline)) {
+    double bf = 0.0;
+    if (reader.Read("Camera.bf", &bf) && settings->has_camera) {
+      rgbd.baseline = bf / settings->camera.camera.fx();
+    }
+  }
+}
+
+void ParseOrb(KeyReader& reader, OrbOptions* orb) {
+  reader.Read("ORBextractor.nFeatures", &orb->n_features);
+  reader.Read("ORBextractor.scaleFactor", &orb->scale_factor);
+  reader.Read("ORBextractor.nLevels", &orb->n_levels);
+  reader.Read("ORBextractor.iniThFAST", &orb->ini_th_fast);
+  reader.Read("ORBextractor.minThFAST", &orb->min_th_fast);
+}
+
+void ParseDataset(KeyReader& reader, DatasetOptions* dataset) {
+  reader.Read("Dataset.layout", &dataset->layout);
+  reader.Read("Dataset.maxTimeDifference", &dataset->max_time_difference);
+  reader.Read("Dataset.associationFile", &dataset->association_file);
+  reader.Read("Dataset.scannetLabelMap", &dataset->scannet_label_map);
+}
+
+void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
+  reader.Read("Gaussian.pyramidLevels", &gaussian->pyramid_levels);
+  reader.Read("Gaussian.lambdaRgb", &gaussian->lambda_rgb);
+  reader.Read("Gaussian.lambdaSemantic", &gaussian->lambda_semantic);
+  reader.Read("Gaussian.useDepth", &gaussian->use_depth);
+  reader.Read("Gaussian.useSemantic", &gaussian->use_semantic);
+  reader.Read("Gaussian.shDegree", &gaussian->sh_degree);
+  reader.Read("Gaussian.iterationsPerKeyframe", &gaussian->iterations_per_keyframe);
+  reader.Read("Gaussian.maxGaussians", &gaussian->max_gaussians);
+}
+
+void ParseEval(KeyReader& reader, EvalOptions* eval) {
+  reader.Read("Eval.maxTimeDifference", &eval->max_time_difference);
+  reader.Read("Eval.protocol", &eval->protocol);
+}
+
+}  // namespace
+
+PinholeCamera CameraOptions::EffectiveCamera() const {
+  if (new_width > 0 && new_height > 0) return camera.Resized(new_width, new_height);
+  return camera;
+}
+
+void CameraOptions::Check() const {
+  RGBDS_CHECK(type == "PinHole", "key 'Camera.type' is '{}', expected \"PinHole\" (RGB-D input)",
+              type);
+  camera.Check("Camera1/Camera.width/height");
+  RGBDS_CHECK((new_width == 0) == (new_height == 0) && new_width >= 0 && new_height >= 0,
+              "keys 'Camera.newWidth/newHeight' are {}x{}, expected both positive or both absent",
+              new_width, new_height);
+  RGBDS_CHECK(fps > 0.0, "key 'Camera.fps' is {}, expected a positive frame rate", fps);
+}
+
+void RgbdOptions::Check() const {
+  RGBDS_CHECK(depth_map_factor > 0.0,
+              "key 'RGBD.DepthMapFactor' is {}, expected a positive depth value per metre",
+              depth_map_factor);
+  RGBDS_CHECK(th_depth > 0.0, "key 'Stereo.ThDepth' is {}, expected a positive threshold", th_depth);
+  RGBDS_CHECK(baseline > 0.0, "key 'Stereo.b' is {}, expected a positive baseline in metres",
+              baseline);
+}
+
+void OrbOptions::Check() const {
+  RGBDS_CHECK(n_features > 0, "key 'ORBextractor.nFeatures' is {}, expected a positive count",
+              n_features);
+  RGBDS_CHECK(scale_factor > 1.0 && scale_factor < 4.0,
+              "key 'ORBextractor.scaleFactor' is {}, expected a value in (1, 4)", scale_factor);
+  RGBDS_CHECK(n_levels >= 1 && n_levels <= 32,
+              "key 'ORBextractor.nLevels' is {}, expected 1 to 32", n_levels);
+  RGBDS_CHECK(ini_th_fast > 0 && ini_th_fast < 256,
+              "key 'ORBextractor.iniThFAST' is {}, expected 1 to 255", ini_th_fast);
+  RGBDS_CHECK(min_th_fast > 0 && min_th_fast <= ini_th_fast,
+              "key 'ORBextractor.minThFAST' is {}, expected 1 to iniThFAST ({})", min_th_fast,
+              ini_th_fast);
+}
+
+void DatasetOptions::Check() const {
+  static const std::set<std::string> kLayouts = {
+      "auto", "replica-nice", "replica-semantic-nerf", "replica-sgs", "scannet", "tum", "7scenes"};
+  RGBDS_CHECK(kLayouts.count(layout) != 0,
+              "key 'Dataset.layout' is '{}', expected one of auto, replica-nice, "
+              "replica-semantic-nerf, replica-sgs, scannet, tum, 7scenes",
+              layout);
+  RGBDS_CHECK(max_time_difference > 0.0,
+              "key 'Dataset.maxTimeDifference' is {}, expected a positive time in seconds",
+              max_time_difference);
+}
+
+void GaussianOptions::Check() const {
+  RGBDS_CHECK(pyramid_levels >= 1 && pyramid_levels <= 8,
+              "key 'Gaussian.pyramidLevels' is {}, expected 1 to 8", pyramid_levels);
+  RGBDS_CHECK(lambda_rgb >= 0.0 && lambda_rgb <= 1.0,
+              "key 'Gaussian.lambdaRgb' is {}, expected a weight in [0, 1]", lambda_rgb);
+  RGBDS_CHECK(lambda_semantic >= 0.0 && lambda_semantic <= 1.0,
+              "key 'Gaussian.lambdaSemantic' is {}, expected a weight in [0, 1]", lambda_semantic);
+  RGBDS_CHECK(sh_degree >= 0 && sh_degree <= 3, "key 'Gaussian.shDegree' is {}, expected 0 to 3",
+              sh_degree);
+  RGBDS_CHECK(iterations_per_keyframe >= 0,
+              "key 'Gaussian.iterationsPerKeyframe' is {}, expected a non-negative count",
+              iterations_per_keyframe);
+  RGBDS_CHECK(max_gaussians > 0, "key 'Gaussian.maxGaussians' is {}, expected a positive count",
+              max_gaussians);
+}
+
+void EvalOptions::Check() const {
+  RGBDS_CHECK(max_time_difference > 0.0,
+              "key 'Eval.maxTimeDifference' is {}, expected a positive time in seconds",
+              max_time_difference);
+  const bool every_n = protocol.rfind("every-", 0) == 0 && protocol.size() > 6 &&
+                       protocol.find_first_not_of("0123456789", 6) == std::string::npos &&
+                       std::stoi(protocol.substr(6)) > 0;
+  RGBDS_CHECK(every_n || protocol == "all" || protocol == "keyframes" || protocol == "non-keyframes",
+              "key 'Eval.protocol' is '{}', expected every-N (N > 0), all, keyframes or "
+              "non-keyframes",
+              protocol);
+}
+
+void Settings::Check() const {
+  try {
+    if (has_camera) camera.Check();
+    rgbd.Check();
+    orb.Check();
+    dataset.Check();
+    gaussian.Check();
+    eval.Check();
+  } catch (const Error& error) {
+    throw Error(fmt::format("{}: {}", source.empty() ? "settings" : source.string(), error.what()));
+  }
+}
+
+Settings ParseSettings(const std::string& yaml_text, const std::string& source_name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& error) {
+    ThrowError("{}:{}: not a valid YAML settings file: {}", source_name, error.mark.line + 1,
+               error.msg);
+  }
+  if (!root || root.IsNull()) ThrowError("{}: the settings file is empty", source_name);
+  if (!root.IsMap()) {
+    ThrowError("{}: expected a map of 'Key.name: value' lines at the top level", source_name);
+  }
+
+  Settings settings;
+  settings.source = source_name;
+  KeyReader reader(root, source_name);
+  std::string version;
+  reader.Read("File.version", &version);
+  if (!version.empty() && version != "1.0") {
+    ThrowError("{}: key 'File.version' is '{}', expected \"1.0\" (ORB-SLAM3 settings)", source_name,
+               version);
+  }
+  ParseCamera(reader, &settings);
+  ParseRgbd(reader, &settings);
+  ParseOrb(reader, &settings.orb);
+  ParseDataset(reader, &settings.dataset);
+  ParseGaussian(reader, &settings.gaussian);
+  ParseEval(reader, &settings.eval);
+  // Keys that only matter to ORB-SLAM3's viewer, IMU, stereo or atlas code: accepted silently so
+  // that its files read unchanged.
+  for (const char* prefix : {"Viewer.", "IMU.", "System.", "Camera2.", "Stereo.", "LoopClosing.",
+                             "Camera.bFishEye", "Camera.bf", "ThDepth", "DepthMapFactor"}) {
+    reader.IgnorePrefix(prefix);
+  }
+  for (const std::string& key : reader.UnknownKeys()) {
+    settings.warnings.push_back(fmt::format("{}: unknown key '{}' ignored", source_name, key));
+    spdlog::warn("{}", settings.warnings.back());
+  }
+  settings.Check();
+  return settings;
+}
+
+Settings LoadSettings(const std::filesystem::path& path) {
+  std::ifstream file(path);
+  if (!file) {
+    ThrowError("{}: cannot open the settings file (missing or unreadable)", path.string());
+  }
+  std::ostringstream text;
+  text << file.rdbuf();
+  return ParseSettings(text.str(), path.string());
+}
+
+}  // namespace rgbds

@@ -1,0 +1,36 @@
+#include <cstdio>
+
+#include <fmt/format.h>
+
+#include "commands.h"
+#include "rgbds/synth/synthetic_sequence.h"
+
+namespace rgbds::app {
+
+Action RegisterSynthCommand(CLI::App& app) {
+  CLI::App* command = app.add_subcommand(
+      "synth", "Render the synthetic RGB-D + semantic sequence (the embedded default)");
+  auto out_dir = std::make_shared<std::string>();
+  auto options = std::make_shared<SyntheticOptions>();
+  command->add_option("--out", *out_dir, "Output folder (Semantic-NeRF Replica layout)")
+      ->required();
+  command->add_option("--frames", options->frames, "Number of frames")->capture_default_str();
+  command->add_option("--width", options->width, "Image width")->capture_default_str();
+  command->add_option("--height", options->height, "Image height")->capture_default_str();
+  command->add_option("--seed", options->seed, "Scene and noise seed")->capture_default_str();
+  command->add_flag("--noise", options->noise,
+                    "Kinect-like depth noise and holes, image noise");
+  return [out_dir, options]() {
+    const SyntheticStats stats = GenerateSyntheticSequence(
+        *out_dir, *options, [](int done, int total) {
+          fmt::print(stderr, "\rsynth: frame {}/{}", done, total);
+          if (done == total) fmt::print(stderr, "\n");
+        });
+    fmt::print("synth: wrote {} frames of {}x{} to {} in {:.1f} s ({:.2f} frames/s)\n",
+               stats.frames, options->width, options->height, *out_dir, stats.seconds,
+               stats.frames_per_second);
+    return 0;
+  };
+}
+
+}  // namespace rgbds::app

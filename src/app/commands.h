@@ -1,0 +1,35 @@
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "rgbds/core/settings.h"
+#include "rgbds/io/dataset.h"
+
+namespace rgbds::app {
+
+// A subcommand registers its options on `app` and returns the action to run when it is chosen.
+// Actions return the process exit status; they may throw rgbds::Error, which main() prints as one
+// line with a non-zero status.
+using Action = std::function<int()>;
+
+Action RegisterSynthCommand(CLI::App& app);
+Action RegisterEvalCommand(CLI::App& app);
+Action RegisterInfoCommand(CLI::App& app);
+
+// Dataset selection shared by the commands that read a sequence: --dataset, --config, --layout.
+struct DatasetArguments {
+  std::string dataset_dir;
+  std::string config_path;  // optional settings file
+  std::string layout = "auto";
+
+  void AddTo(CLI::App& command, bool dataset_required = true);
+  // Loads the settings (when --config was given) into `settings` and opens the dataset.
+  std::unique_ptr<Dataset> Open(std::optional<Settings>* settings) const;
+};
+
+}  // namespace rgbds::app

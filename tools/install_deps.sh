@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages RGBDS-SLAM builds against. Idempotent: apt-get skips what is
+# already installed, and the package index is refreshed only when it is missing or a day old.
+# Used by the README's commands, by .ci/run and by docker/Dockerfile, so they cannot drift apart.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ccache pkg-config git
+  libeigen3-dev
+  libopencv-dev
+  libyaml-cpp-dev
+  libspdlog-dev libfmt-dev
+  libcli11-dev
+  nlohmann-json3-dev
+  libomp-dev
+  libgtest-dev libgmock-dev
+  libbenchmark-dev
+)
+
+if [ "$(id -u)" -eq 0 ]; then
+  sudo_cmd=()
+elif command -v sudo >/dev/null 2>&1; then
+  sudo_cmd=(sudo)
+else
+  echo "install_deps.sh: run as root or install sudo (apt-get needs root)" >&2
+  exit 1
+fi
+
+missing=()
+for package in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$package")
+  fi
+done
+
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install_deps.sh: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install_deps.sh: installing ${missing[*]}"
+lists=/var/lib/apt/lists
+if [ -z "$(find "$lists" -maxdepth 1 -name '*Packages*' -mtime -1 2>/dev/null | head -n 1)" ]; then
+  "${sudo_cmd[@]}" apt-get update -q
+fi
+DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends \
+  "${missing[@]}"

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The README's second command (and what .ci/run calls): install, build, run the whole test suite.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build_dir=${RGBDS_BUILD_DIR:-$root/build}
+
+bash "$root/tools/install_deps.sh"
+bash "$root/tools/build.sh" "$@"
+ctest --test-dir "$build_dir" --output-on-failure -j "${RGBDS_JOBS:-$(nproc)}"

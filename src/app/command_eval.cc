@@ -15,13 +15,14 @@ namespace {
 Trajectory GroundTruthOf(const Dataset& dataset) {
   Trajectory ground_truth;
   for (std::size_t i = 0; i < dataset.size(); ++i) {
-    if (dataset.ground_truth(i)) ground_truth.push_back({dataset.timestamp(i), *dataset.ground_truth(i)});
+    if (dataset.ground_truth(i))
+      ground_truth.push_back({dataset.timestamp(i), *dataset.ground_truth(i)});
   }
   return ground_truth;
 }
 
 nlohmann::json ToJson(const ErrorStatistics& stats, double unit) {
-  return {{"count", stats.count},      {"rmse", stats.rmse * unit}, {"mean", stats.mean * unit},
+  return {{"count", stats.count},          {"rmse", stats.rmse * unit}, {"mean", stats.mean * unit},
           {"median", stats.median * unit}, {"std", stats.std * unit},   {"min", stats.min * unit},
           {"max", stats.max * unit}};
 }
@@ -63,7 +64,8 @@ Action RegisterEvalCommand(CLI::App& app) {
 
     const Trajectory estimate = ReadTumTrajectory(trajectory_path);
     const Trajectory ground_truth = GroundTruthOf(*dataset);
-    RGBDS_CHECK(!ground_truth.empty(), "{}: the dataset has no ground-truth poses to evaluate against",
+    RGBDS_CHECK(!ground_truth.empty(),
+                "{}: the dataset has no ground-truth poses to evaluate against",
                 dataset->root().string());
     const Association association = AssociateByTimestamp(estimate, ground_truth, max_difference);
     const AbsoluteTrajectoryError ate =
@@ -74,13 +76,12 @@ Action RegisterEvalCommand(CLI::App& app) {
     metrics["version"] = "0.1.0";
     metrics["dataset"] = dataset->root().string();
     metrics["layout"] = LayoutName(dataset->layout());
-    metrics["trajectory"] = {
-        {"estimated_poses", estimate.size()},
-        {"ground_truth_poses", ground_truth.size()},
-        {"associated_poses", ate.associated},
-        {"max_time_difference_s", max_difference},
-        {"alignment", "SE(3) Umeyama on positions, no scale"},
-        {"ate_cm", ToJson(ate.translation, kCentimetres)}};
+    metrics["trajectory"] = {{"estimated_poses", estimate.size()},
+                             {"ground_truth_poses", ground_truth.size()},
+                             {"associated_poses", ate.associated},
+                             {"max_time_difference_s", max_difference},
+                             {"alignment", "SE(3) Umeyama on positions, no scale"},
+                             {"ate_cm", ToJson(ate.translation, kCentimetres)}};
     WriteFileAtomically(run / "metrics.json", metrics.dump(2) + "\n");
 
     fmt::print("ATE (cm, {} of {} poses associated, SE(3)-aligned)\n", ate.associated,

@@ -18,11 +18,10 @@ Action RegisterSynthCommand(CLI::App& app) {
   command->add_option("--width", options->width, "Image width")->capture_default_str();
   command->add_option("--height", options->height, "Image height")->capture_default_str();
   command->add_option("--seed", options->seed, "Scene and noise seed")->capture_default_str();
-  command->add_flag("--noise", options->noise,
-                    "Kinect-like depth noise and holes, image noise");
+  command->add_flag("--noise", options->noise, "Kinect-like depth noise and holes, image noise");
   return [out_dir, options]() {
-    const SyntheticStats stats = GenerateSyntheticSequence(
-        *out_dir, *options, [](int done, int total) {
+    const SyntheticStats stats =
+        GenerateSyntheticSequence(*out_dir, *options, [](int done, int total) {
           fmt::print(stderr, "\rsynth: frame {}/{}", done, total);
           if (done == total) fmt::print(stderr, "\n");
         });

@@ -11,13 +11,7 @@ namespace rgbds {
 
 PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double cx, double cy,
                              const Distortion& distortion)
-    : width_(width),
-      height_(height),
-      fx_(fx),
-      fy_(fy),
-      cx_(cx),
-      cy_(cy),
-      distortion_(distortion) {}
+    : width_(width), height_(height), fx_(fx), fy_(fy), cx_(cx), cy_(cy), distortion_(distortion) {}
 
 Eigen::Matrix3d PinholeCamera::K() const {
   Eigen::Matrix3d k;
@@ -26,8 +20,9 @@ Eigen::Matrix3d PinholeCamera::K() const {
 }
 
 void PinholeCamera::Check(const std::string& context) const {
-  RGBDS_CHECK(width_ > 0 && height_ > 0, "{}: camera size is {}x{}, expected positive width and height",
-              context, width_, height_);
+  RGBDS_CHECK(width_ > 0 && height_ > 0,
+              "{}: camera size is {}x{}, expected positive width and height", context, width_,
+              height_);
   RGBDS_CHECK(std::isfinite(fx_) && fx_ > 0.0, "{}: fx is {}, expected a positive focal length",
               context, fx_);
   RGBDS_CHECK(std::isfinite(fy_) && fy_ > 0.0, "{}: fy is {}, expected a positive focal length",
@@ -69,14 +64,16 @@ Eigen::Vector2d DistortNormalized(const Distortion& d, const Eigen::Vector2d& xy
 
 Eigen::Vector2d PinholeCamera::Distort(const Eigen::Vector2d& undistorted_pixel) const {
   if (distortion_.IsZero()) return undistorted_pixel;
-  const Eigen::Vector2d xy((undistorted_pixel.x() - cx_) / fx_, (undistorted_pixel.y() - cy_) / fy_);
+  const Eigen::Vector2d xy((undistorted_pixel.x() - cx_) / fx_,
+                           (undistorted_pixel.y() - cy_) / fy_);
   const Eigen::Vector2d distorted = DistortNormalized(distortion_, xy);
   return {fx_ * distorted.x() + cx_, fy_ * distorted.y() + cy_};
 }
 
 Eigen::Vector2d PinholeCamera::Undistort(const Eigen::Vector2d& distorted_pixel) const {
   if (distortion_.IsZero()) return distorted_pixel;
-  const Eigen::Vector2d target((distorted_pixel.x() - cx_) / fx_, (distorted_pixel.y() - cy_) / fy_);
+  const Eigen::Vector2d target((distorted_pixel.x() - cx_) / fx_,
+                               (distorted_pixel.y() - cy_) / fy_);
   // Gauss-Newton on f(xy) = distort(xy) - target with a numeric Jacobian; converges in a few
   // iterations for the mild distortions of RGB-D cameras.
   Eigen::Vector2d xy = target;

@@ -26,7 +26,8 @@ class KeyReader {
   // for a value of the wrong type.
   bool Read(const std::string& key, double* value) { return ReadScalar(key, value, "a number"); }
   bool Read(const std::string& key, int* value) {
-    return ReadScalar(key, value, "an integer (ORB-SLAM3 reads this key as int: write e.g. 30, not 30.0)");
+    return ReadScalar(key, value,
+                      "an integer (ORB-SLAM3 reads this key as int: write e.g. 30, not 30.0)");
   }
   bool Read(const std::string& key, std::string* value) {
     return ReadScalar(key, value, "a string");
@@ -97,7 +98,8 @@ class KeyReader {
     return true;
   }
 
-  [[noreturn]] void Fail(const std::string& key, const YAML::Node& node, const std::string& expected) {
+  [[noreturn]] void Fail(const std::string& key, const YAML::Node& node,
+                         const std::string& expected) {
     const std::string text = node.IsScalar() ? "'" + node.Scalar() + "'" : "a list or map";
     ThrowError("{}:{}: key '{}' is {}, expected {}", source_, node.Mark().line + 1, key, text,
                expected);
@@ -231,7 +233,8 @@ void RgbdOptions::Check() const {
   RGBDS_CHECK(depth_map_factor > 0.0,
               "key 'RGBD.DepthMapFactor' is {}, expected a positive depth value per metre",
               depth_map_factor);
-  RGBDS_CHECK(th_depth > 0.0, "key 'Stereo.ThDepth' is {}, expected a positive threshold", th_depth);
+  RGBDS_CHECK(th_depth > 0.0, "key 'Stereo.ThDepth' is {}, expected a positive threshold",
+              th_depth);
   RGBDS_CHECK(baseline > 0.0, "key 'Stereo.b' is {}, expected a positive baseline in metres",
               baseline);
 }
@@ -241,8 +244,8 @@ void OrbOptions::Check() const {
               n_features);
   RGBDS_CHECK(scale_factor > 1.0 && scale_factor < 4.0,
               "key 'ORBextractor.scaleFactor' is {}, expected a value in (1, 4)", scale_factor);
-  RGBDS_CHECK(n_levels >= 1 && n_levels <= 32,
-              "key 'ORBextractor.nLevels' is {}, expected 1 to 32", n_levels);
+  RGBDS_CHECK(n_levels >= 1 && n_levels <= 32, "key 'ORBextractor.nLevels' is {}, expected 1 to 32",
+              n_levels);
   RGBDS_CHECK(ini_th_fast > 0 && ini_th_fast < 256,
               "key 'ORBextractor.iniThFAST' is {}, expected 1 to 255", ini_th_fast);
   RGBDS_CHECK(min_th_fast > 0 && min_th_fast <= ini_th_fast,
@@ -285,10 +288,11 @@ void EvalOptions::Check() const {
   const bool every_n = protocol.rfind("every-", 0) == 0 && protocol.size() > 6 &&
                        protocol.find_first_not_of("0123456789", 6) == std::string::npos &&
                        std::stoi(protocol.substr(6)) > 0;
-  RGBDS_CHECK(every_n || protocol == "all" || protocol == "keyframes" || protocol == "non-keyframes",
-              "key 'Eval.protocol' is '{}', expected every-N (N > 0), all, keyframes or "
-              "non-keyframes",
-              protocol);
+  RGBDS_CHECK(
+      every_n || protocol == "all" || protocol == "keyframes" || protocol == "non-keyframes",
+      "key 'Eval.protocol' is '{}', expected every-N (N > 0), all, keyframes or "
+      "non-keyframes",
+      protocol);
 }
 
 void Settings::Check() const {

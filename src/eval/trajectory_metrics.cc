@@ -20,7 +20,8 @@ Association AssociateByTimestamp(const Trajectory& estimate, const Trajectory& g
     return ground_truth[a].timestamp < ground_truth[b].timestamp;
   });
   std::vector<double> gt_times(gt_order.size());
-  for (std::size_t k = 0; k < gt_order.size(); ++k) gt_times[k] = ground_truth[gt_order[k]].timestamp;
+  for (std::size_t k = 0; k < gt_order.size(); ++k)
+    gt_times[k] = ground_truth[gt_order[k]].timestamp;
 
   std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;
   for (std::size_t i = 0; i < estimate.size(); ++i) {

@@ -12,7 +12,8 @@
 namespace rgbds {
 namespace {
 
-// ORB-SLAM3's own TUM1.yaml (File.version 1.0), abridged to the keys RGB-D uses plus its viewer keys.
+// ORB-SLAM3's own TUM1.yaml (File.version 1.0), abridged to the keys RGB-D uses plus its viewer
+// keys.
 const char* kOrbSlam3Tum1 = R"(%YAML:1.0
 
 #--------------------------------------------------------------------------------------------
@@ -103,9 +104,10 @@ TEST(Settings, ReadsOrbSlam3FileUnchanged) {
 
 TEST(Settings, ReadsProjectSectionsAndRescale) {
   std::string text = kOrbSlam3Tum1;
-  text += "Camera.newWidth: 320\nCamera.newHeight: 240\nDataset.layout: \"tum\"\n"
-          "Dataset.maxTimeDifference: 0.03\nGaussian.pyramidLevels: 2\nGaussian.useSemantic: 0\n"
-          "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\n";
+  text +=
+      "Camera.newWidth: 320\nCamera.newHeight: 240\nDataset.layout: \"tum\"\n"
+      "Dataset.maxTimeDifference: 0.03\nGaussian.pyramidLevels: 2\nGaussian.useSemantic: 0\n"
+      "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\n";
   const Settings settings = ParseSettings(text, "x.yaml");
   EXPECT_EQ(settings.dataset.layout, "tum");
   EXPECT_DOUBLE_EQ(settings.dataset.max_time_difference, 0.03);

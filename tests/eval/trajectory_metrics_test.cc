@@ -21,9 +21,9 @@ Trajectory MakeTrajectory(const std::vector<Eigen::Vector3d>& positions, double 
 TEST(Association, MatchesNearestUniqueTimestampsWithinTheLimit) {
   Trajectory estimate = MakeTrajectory({{0, 0, 0}, {1, 0, 0}, {2, 0, 0}, {3, 0, 0}});
   Trajectory truth = estimate;
-  truth[0].timestamp += 0.005;   // within 0.02
-  truth[1].timestamp += 0.019;   // within
-  truth[2].timestamp += 0.03;    // outside: no pair
+  truth[0].timestamp += 0.005;  // within 0.02
+  truth[1].timestamp += 0.019;  // within
+  truth[2].timestamp += 0.03;   // outside: no pair
   truth[3].timestamp -= 0.001;
   const Association association = AssociateByTimestamp(estimate, truth, 0.02);
   ASSERT_EQ(association.size(), 3u);

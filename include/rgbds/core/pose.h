@@ -5,7 +5,8 @@
 
 namespace rgbds {
 
-// Rigid transforms are Eigen::Isometry3d; names carry the frames: T_world_cam maps p_cam to p_world.
+// Rigid transforms are Eigen::Isometry3d; names carry the frames: T_world_cam maps p_cam to
+// p_world.
 using Pose = Eigen::Isometry3d;
 
 // Builds a pose from a rotation matrix and a translation.

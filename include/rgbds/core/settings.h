@@ -11,7 +11,8 @@ namespace rgbds {
 // Settings are read from one YAML file: an ORB-SLAM3 RGB-D settings file (File.version "1.0")
 // unchanged, plus this project's own sections (Dataset.*, Gaussian.*, Eval.*) as further dotted
 // keys in the same file. The file is parsed once, in settings.cc, into these structs; every field
-// has a default and one comment, and Check() throws rgbds::Error naming the key and the expectation.
+// has a default and one comment, and Check() throws rgbds::Error naming the key and the
+// expectation.
 
 // ORB-SLAM3's Camera.* / Camera1.* keys.
 struct CameraOptions {
@@ -71,14 +72,14 @@ struct DatasetOptions {
 
 // This project's Gaussian.* keys (GaussianMapping). Later modules extend this section.
 struct GaussianOptions {
-  int pyramid_levels = 3;         // Gaussian.pyramidLevels: image pyramid levels (coarse to fine)
-  double lambda_rgb = 0.2;        // Gaussian.lambdaRgb: SSIM weight of the RGB loss
-  double lambda_semantic = 0.2;   // Gaussian.lambdaSemantic: SSIM weight of the semantic loss
-  bool use_depth = true;          // Gaussian.useDepth: depth L1 term on/off
-  bool use_semantic = true;       // Gaussian.useSemantic: semantic term on/off
-  int sh_degree = 0;              // Gaussian.shDegree: colour SH degree 0..3
+  int pyramid_levels = 3;        // Gaussian.pyramidLevels: image pyramid levels (coarse to fine)
+  double lambda_rgb = 0.2;       // Gaussian.lambdaRgb: SSIM weight of the RGB loss
+  double lambda_semantic = 0.2;  // Gaussian.lambdaSemantic: SSIM weight of the semantic loss
+  bool use_depth = true;         // Gaussian.useDepth: depth L1 term on/off
+  bool use_semantic = true;      // Gaussian.useSemantic: semantic term on/off
+  int sh_degree = 0;             // Gaussian.shDegree: colour SH degree 0..3
   int iterations_per_keyframe = 50;  // Gaussian.iterationsPerKeyframe
-  int max_gaussians = 2000000;    // Gaussian.maxGaussians: capacity limit
+  int max_gaussians = 2000000;       // Gaussian.maxGaussians: capacity limit
 
   void Check() const;
 };

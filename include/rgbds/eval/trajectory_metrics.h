@@ -31,10 +31,10 @@ struct ErrorStatistics {
 ErrorStatistics ComputeStatistics(std::vector<double> errors);
 
 struct AbsoluteTrajectoryError {
-  ErrorStatistics translation;     // metres, after alignment
-  Pose T_groundtruth_estimate;     // the alignment applied to the estimate
-  std::size_t associated = 0;      // number of matched poses
-  std::vector<double> errors;      // per associated pose, in association order
+  ErrorStatistics translation;  // metres, after alignment
+  Pose T_groundtruth_estimate;  // the alignment applied to the estimate
+  std::size_t associated = 0;   // number of matched poses
+  std::vector<double> errors;   // per associated pose, in association order
 };
 
 // ATE: rigid (SE(3), no scale) least-squares alignment of the estimated positions onto the

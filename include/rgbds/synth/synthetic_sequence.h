@@ -8,19 +8,19 @@ namespace rgbds {
 
 // `rgbds_slam synth`: the project's own RGB-D + semantic sequence, rendered on the CPU.
 struct SyntheticOptions {
-  int frames = 300;         // number of frames
-  int width = 640;          // image size; intrinsics follow the Semantic-NeRF 90-degree convention
+  int frames = 300;  // number of frames
+  int width = 640;   // image size; intrinsics follow the Semantic-NeRF 90-degree convention
   int height = 480;
-  std::uint64_t seed = 1;   // scene texture / object placement / noise seed
-  bool noise = false;       // Kinect-like depth noise, missing-depth holes, image noise
-  double fps = 30.0;        // written to the settings file (timestamps = index / fps)
+  std::uint64_t seed = 1;  // scene texture / object placement / noise seed
+  bool noise = false;      // Kinect-like depth noise, missing-depth holes, image noise
+  double fps = 30.0;       // written to the settings file (timestamps = index / fps)
 
-  void Check() const;       // throws rgbds::Error for non-positive sizes or frame counts
+  void Check() const;  // throws rgbds::Error for non-positive sizes or frame counts
 };
 
 struct SyntheticStats {
   int frames = 0;
-  double seconds = 0.0;     // wall time of rendering and writing
+  double seconds = 0.0;  // wall time of rendering and writing
   double frames_per_second = 0.0;
 };
 

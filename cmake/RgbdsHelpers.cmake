@@ -4,6 +4,12 @@ function(rgbds_target_defaults target)
     $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wno-unused-parameter>)
   if(RGBDS_NATIVE)
     target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+    # GCC 12 reports '__Y may be used uninitialized' inside its own AVX-512 intrinsics when it
+    # inlines Eigen's matrix kernels (a known false positive of the middle end); -Wuninitialized
+    # (definite use) stays on.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized>)
+    endif()
   endif()
 endfunction()
 

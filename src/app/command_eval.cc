@@ -12,15 +12,6 @@
 namespace rgbds::app {
 namespace {
 
-Trajectory GroundTruthOf(const Dataset& dataset) {
-  Trajectory ground_truth;
-  for (std::size_t i = 0; i < dataset.size(); ++i) {
-    if (dataset.ground_truth(i))
-      ground_truth.push_back({dataset.timestamp(i), *dataset.ground_truth(i)});
-  }
-  return ground_truth;
-}
-
 nlohmann::json ToJson(const ErrorStatistics& stats, double unit) {
   return {{"count", stats.count},          {"rmse", stats.rmse * unit}, {"mean", stats.mean * unit},
           {"median", stats.median * unit}, {"std", stats.std * unit},   {"min", stats.min * unit},
@@ -63,7 +54,7 @@ Action RegisterEvalCommand(CLI::App& app) {
         settings ? settings->eval.max_time_difference : EvalOptions{}.max_time_difference;
 
     const Trajectory estimate = ReadTumTrajectory(trajectory_path);
-    const Trajectory ground_truth = GroundTruthOf(*dataset);
+    const Trajectory ground_truth = GroundTruthTrajectory(*dataset);
     RGBDS_CHECK(!ground_truth.empty(),
                 "{}: the dataset has no ground-truth poses to evaluate against",
                 dataset->root().string());

@@ -3,45 +3,39 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <tuple>
 
 #include <Eigen/Geometry>
 
 #include "rgbds/core/error.h"
+#include "rgbds/io/association.h"
 
 namespace rgbds {
 
 Association AssociateByTimestamp(const Trajectory& estimate, const Trajectory& ground_truth,
                                  double max_difference) {
-  // Ground-truth timestamps sorted once so that each estimate only visits its window.
-  std::vector<std::size_t> gt_order(ground_truth.size());
-  std::iota(gt_order.begin(), gt_order.end(), 0);
-  std::sort(gt_order.begin(), gt_order.end(), [&](std::size_t a, std::size_t b) {
-    return ground_truth[a].timestamp < ground_truth[b].timestamp;
-  });
-  std::vector<double> gt_times(gt_order.size());
-  for (std::size_t k = 0; k < gt_order.size(); ++k)
-    gt_times[k] = ground_truth[gt_order[k]].timestamp;
-
-  std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;
-  for (std::size_t i = 0; i < estimate.size(); ++i) {
-    const double t = estimate[i].timestamp;
-    auto first = std::lower_bound(gt_times.begin(), gt_times.end(), t - max_difference);
-    for (auto it = first; it != gt_times.end() && *it <= t + max_difference; ++it) {
-      const double difference = std::abs(*it - t);
-      if (difference < max_difference) {
-        candidates.emplace_back(difference, i, gt_order[it - gt_times.begin()]);
-      }
-    }
-  }
-  std::sort(candidates.begin(), candidates.end());
-  std::vector<bool> estimate_used(estimate.size(), false);
-  std::vector<bool> gt_used(ground_truth.size(), false);
+  // AssociateTimestamps wants sorted lists; trajectories are matched through their sort order so
+  // that the result indexes the caller's trajectories.
+  const auto sorted_order = [](const Trajectory& trajectory) {
+    std::vector<std::size_t> order(trajectory.size());
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return trajectory[a].timestamp < trajectory[b].timestamp;
+    });
+    return order;
+  };
+  const auto timestamps_in = [](const Trajectory& trajectory,
+                                const std::vector<std::size_t>& order) {
+    std::vector<double> timestamps(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k) timestamps[k] = trajectory[order[k]].timestamp;
+    return timestamps;
+  };
+  const std::vector<std::size_t> estimate_order = sorted_order(estimate);
+  const std::vector<std::size_t> truth_order = sorted_order(ground_truth);
   Association association;
-  for (const auto& [difference, i, j] : candidates) {
-    if (estimate_used[i] || gt_used[j]) continue;
-    estimate_used[i] = gt_used[j] = true;
-    association.emplace_back(i, j);
+  for (const auto& [i, j] :
+       AssociateTimestamps(timestamps_in(estimate, estimate_order),
+                           timestamps_in(ground_truth, truth_order), max_difference)) {
+    association.emplace_back(estimate_order[i], truth_order[j]);
   }
   std::sort(association.begin(), association.end());
   return association;

@@ -1,4 +1,18 @@
 rgbds_library(rgbds_io
-  SOURCES dataset.cc semantic_palette.cc trajectory_io.cc
+  SOURCES
+    association.cc
+    dataset.cc
+    file_sequence_dataset.cc
+    image_io.cc
+    numbered_files.cc
+    replica_nice_reader.cc
+    scannet_reader.cc
+    semantic_nerf_reader.cc
+    semantic_palette.cc
+    seven_scenes_reader.cc
+    sgs_reader.cc
+    text_lines.cc
+    trajectory_io.cc
+    tum_reader.cc
   PUBLIC_DEPS rgbds_core opencv_core
-  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)

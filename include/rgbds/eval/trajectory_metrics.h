@@ -11,8 +11,8 @@ namespace rgbds {
 // Index pairs (estimate, ground truth) matched by timestamp.
 using Association = std::vector<std::pair<std::size_t, std::size_t>>;
 
-// TUM's associate.py rule: among all pairs with |t_a - t_b| < max_difference, repeatedly take the
-// closest one whose members are both still unmatched. Result sorted by estimate index.
+// TUM's associate.py rule (AssociateTimestamps of rgbds/io/association.h) on trajectories in any
+// order: closest unique pairs with |t_a - t_b| < max_difference. Sorted by estimate index.
 Association AssociateByTimestamp(const Trajectory& estimate, const Trajectory& ground_truth,
                                  double max_difference = 0.02);
 

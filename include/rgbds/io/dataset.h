@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -12,13 +13,14 @@
 #include "rgbds/core/pose.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/io/semantic_palette.h"
+#include "rgbds/io/trajectory_io.h"
 
 namespace rgbds {
 
 // One RGB-D(-S) frame as read from disk.
 struct FrameData {
-  std::size_t index = 0;
-  double timestamp = 0.0;  // seconds
+  std::size_t index = 0;   // position in the dataset, 0..size()-1
+  double timestamp = 0.0;  // seconds (the layout's own, or frame number / Camera.fps)
   cv::Mat rgb;             // CV_8UC3, RGB channel order, camera().width() x camera().height()
   cv::Mat depth;           // CV_32FC1, metres along the optical axis, 0 = missing
   cv::Mat semantic_ids;    // CV_16UC1 class ids (0 = void), empty when the dataset has none
@@ -28,8 +30,9 @@ struct FrameData {
 
 enum class DatasetLayout {
   kAuto,
-  kReplicaNice,          // NICE-SLAM Replica: results/frame%06d.jpg, results/depth%06d.png, traj.txt
-  kReplicaSemanticNerf,  // Semantic-NeRF Replica (and `rgbds_slam synth`): rgb/, depth/, semantic_class/
+  kReplicaNice,  // NICE-SLAM Replica: results/frame%06d.jpg, results/depth%06d.png, traj.txt
+  kReplicaSemanticNerf,  // Semantic-NeRF Replica (and `rgbds_slam synth`): rgb/, depth/,
+                         // semantic_class/
   kReplicaSgs,           // SGS-SLAM Replica: frames/, depths/, semantics_id/, semantics_color/
   kScanNet,              // color/, depth/, pose/, intrinsic/, optional label-filt/
   kTum,                  // rgb.txt, depth.txt, groundtruth.txt
@@ -87,9 +90,29 @@ struct DatasetOpenOptions {
 // looked for when no layout matches.
 DatasetLayout DetectLayout(const std::filesystem::path& root);
 
-// Opens a dataset folder. Throws rgbds::Error for a missing folder, an empty sequence or a
-// malformed list / pose file (naming the file, the line and what was expected).
+// Opens a dataset folder. The layout is options.layout, else the settings' Dataset.layout, else
+// detected. Throws rgbds::Error for a missing folder, an empty sequence, a missing frame in the
+// middle of a sequence, a malformed list / pose file (naming the file, the line and what was
+// expected), unsorted or duplicated TUM timestamps, a non-finite or non-rigid ground-truth pose
+// (ScanNet's all -inf poses excepted: those frames get no ground truth) and a first depth image
+// whose size does not match the camera.
+//
+// Per layout (defaults apply without a settings camera):
+//   replica-nice           cam_params.json (scene folder or its parent), depth / its "scale"
+//   replica-semantic-nerf  fx = fy = W/2, cx = (W-1)/2, cy = (H-1)/2, depth in mm, palette from
+//                          semantic_palette.txt when present
+//   replica-sgs            camera and depth factor from the settings (required)
+//   scannet                intrinsic/intrinsic_depth.txt at the depth resolution, colour and
+//                          labels resized to it, depth in mm
+//   tum                    published fr1/fr2/fr3 intrinsics from the folder name, depth / 5000,
+//                          frames without a depth within Dataset.maxTimeDifference dropped
+//   7scenes                585, 585, 320, 240 at 640x480, depth in mm, 65535 = missing
+// Layouts with one pose line per frame (replica-*) have timestamps k / Camera.fps for the k-th
+// frame; ScanNet and 7-Scenes frame number / Camera.fps.
 std::unique_ptr<Dataset> OpenDataset(const std::filesystem::path& root,
                                      const DatasetOpenOptions& options = {});
+
+// The frames that have ground truth, as a trajectory (timestamp, T_world_cam).
+Trajectory GroundTruthTrajectory(const Dataset& dataset);
 
 }  // namespace rgbds

@@ -20,12 +20,16 @@ using Trajectory = std::vector<StampedPose>;
 // quaternion whose norm is not within 1e-3 of 1 after the 4-decimal rounding TUM files use
 // (the quaternion is normalised on reading).
 Trajectory ReadTumTrajectory(const std::filesystem::path& path);
-// Writes with full double precision (timestamps with 6 decimals, as TUM's tools expect).
+// Writes a '#' header line, then timestamps with 6 decimals (as TUM's own files) and pose values
+// in the shortest form that reads back to the same double; the quaternion is normalised with
+// qw >= 0. TUM's tools and evo read the result. Throws rgbds::Error for an unwritable file or a
+// non-finite pose.
 void WriteTumTrajectory(const std::filesystem::path& path, const Trajectory& trajectory);
 
 // One row-major 4x4 matrix (16 numbers) per line (NICE-SLAM traj.txt, Semantic-NeRF traj_w_c.txt).
-// Timestamps are the line index divided by `fps`. The rotation is re-orthonormalised; a matrix that
-// is non-finite or not a rigid transform (tolerance 1e-3) is an error naming the file and line.
+// Blank and '#' lines are skipped; timestamps are the pose index divided by `fps`. The rotation is
+// re-orthonormalised; a matrix that is non-finite or not a rigid transform (tolerance 1e-3) is an
+// error naming the file and line.
 Trajectory ReadMatrixTrajectory(const std::filesystem::path& path, double fps = 30.0);
 
 // A single 4x4 matrix in a text file (ScanNet pose/<i>.txt, 7-Scenes frame-XXXXXX.pose.txt).

@@ -4,11 +4,13 @@ function(rgbds_target_defaults target)
     $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wno-unused-parameter>)
   if(RGBDS_NATIVE)
     target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
-    # GCC 12 reports '__Y may be used uninitialized' inside its own AVX-512 intrinsics when it
-    # inlines Eigen's matrix kernels (a known false positive of the middle end); -Wuninitialized
-    # (definite use) stays on.
+    # GCC 12 reports '__Y may be used uninitialized' and 'array subscript __m512d_u[0] is partly
+    # outside array bounds' inside its own AVX-512 intrinsics when it inlines Eigen's kernels on
+    # small fixed-size matrices: false positives of its middle end on Eigen's masked loads. Both
+    # stay on in portable (-DRGBDS_NATIVE=OFF) builds.
     if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-      target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized>)
+      target_compile_options(${target} PRIVATE
+        $<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized -Wno-array-bounds>)
     endif()
   endif()
 endfunction()

@@ -1,4 +1,11 @@
 rgbds_library(rgbds_synth
-  SOURCES synthetic_sequence.cc
+  SOURCES
+    camera_path.cc
+    renderer.cc
+    scene.cc
+    sensor_noise.cc
+    sequence_writer.cc
+    synthetic_sequence.cc
+    texture.cc
   PUBLIC_DEPS rgbds_core rgbds_io
-  PRIVATE_DEPS opencv_imgcodecs OpenMP::OpenMP_CXX)
+  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc OpenMP::OpenMP_CXX)

@@ -33,16 +33,22 @@ inline double ToUnitDouble(std::uint64_t bits) {
   return static_cast<double>(bits >> 11) * (1.0 / 9007199254740992.0);
 }
 
-// A standard normal variate from two independent hashes (Box-Muller).
-inline double ToStandardNormal(std::uint64_t bits_a, std::uint64_t bits_b) {
+// Two independent standard normal variates from two independent hashes (Box-Muller).
+struct NormalPair {
+  double first;
+  double second;
+};
+inline NormalPair ToStandardNormalPair(std::uint64_t bits_a, std::uint64_t bits_b) {
   constexpr double kTwoPi = 6.283185307179586;
   const double u1 = 1.0 - ToUnitDouble(bits_a);  // (0, 1]: log stays finite
-  const double u2 = ToUnitDouble(bits_b);
-  return std::sqrt(-2.0 * std::log(u1)) * std::cos(kTwoPi * u2);
+  const double angle = kTwoPi * ToUnitDouble(bits_b);
+  const double radius = std::sqrt(-2.0 * std::log(u1));
+  return {radius * std::cos(angle), radius * std::sin(angle)};
 }
 
 // A cheap 32-bit lattice hash for procedural textures, which need millions of lookups per frame.
-inline std::uint32_t LatticeHash(std::int32_t x, std::int32_t y, std::int32_t z, std::uint32_t seed) {
+inline std::uint32_t LatticeHash(std::int32_t x, std::int32_t y, std::int32_t z,
+                                 std::uint32_t seed) {
   std::uint32_t h = seed * 0x27d4eb2dU;
   h ^= static_cast<std::uint32_t>(x) * 0x8da6b343U;
   h ^= static_cast<std::uint32_t>(y) * 0xd8163841U;

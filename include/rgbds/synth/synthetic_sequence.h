@@ -3,19 +3,30 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <vector>
+
+#include "rgbds/core/camera.h"
+#include "rgbds/core/pose.h"
+#include "rgbds/io/semantic_palette.h"
 
 namespace rgbds {
 
 // `rgbds_slam synth`: the project's own RGB-D + semantic sequence, rendered on the CPU.
 struct SyntheticOptions {
-  int frames = 300;  // number of frames
-  int width = 640;   // image size; intrinsics follow the Semantic-NeRF 90-degree convention
+  // Number of frames: one loop around the room. At 300 (10 s at 30 fps) the camera moves at most
+  // 3.3 cm and 1.9 degrees per frame, like a handheld sensor; fewer frames sample the same loop
+  // more coarsely.
+  int frames = 300;
+  int width = 640;  // image size; intrinsics follow the Semantic-NeRF 90-degree convention
   int height = 480;
   std::uint64_t seed = 1;  // scene texture / object placement / noise seed
   bool noise = false;      // Kinect-like depth noise, missing-depth holes, image noise
   double fps = 30.0;       // written to the settings file (timestamps = index / fps)
+  int threads = 0;  // rendering threads (0 = OpenMP's default); the output does not depend on it
 
-  void Check() const;  // throws rgbds::Error for non-positive sizes or frame counts
+  // Throws rgbds::Error for non-positive sizes or frame counts, sizes over 16384, fps < 1 or
+  // a negative thread count.
+  void Check() const;
 };
 
 struct SyntheticStats {
@@ -28,8 +39,22 @@ struct SyntheticStats {
 // depth/depth_N.png in millimetres, semantic_class/semantic_class_N.png, traj_w_c.txt), plus
 // semantic_palette.txt, groundtruth.txt (TUM format) and settings.yaml for the ordinary reader.
 // `progress(done, total)` is called after each frame when given.
+//
+// `out_dir` may be new, empty, or an earlier output of this function (which is then replaced);
+// any other existing content is an rgbds::Error, so that no unrelated folder is overwritten.
 SyntheticStats GenerateSyntheticSequence(const std::filesystem::path& out_dir,
                                          const SyntheticOptions& options,
                                          const std::function<void(int, int)>& progress = {});
+
+// The camera of the sequence: fx = fy = width / 2, cx = (width - 1) / 2, cy = (height - 1) / 2.
+PinholeCamera SyntheticCamera(const SyntheticOptions& options);
+
+// T_world_cam of every frame (OpenCV camera axes, world z up); frame i lies at phase i / frames
+// of a closed loop, so the last pose is one step before the first. It does not depend on the seed.
+std::vector<Pose> SyntheticTrajectory(const SyntheticOptions& options);
+
+// Names and colours of the sequence's semantic classes (0 = void, 1 floor, 2 wall, 3 ceiling,
+// 4 table, 5 box, 6 ball, 7 vase, 8 chair, 9 painting, 10 rug).
+SemanticPalette SyntheticPalette();
 
 }  // namespace rgbds

@@ -1,0 +1,131 @@
+// Tests of the synthetic sequence's internals (private headers of src/synth).
+#include "renderer.h"
+
+#include <gtest/gtest.h>
+
+#include "camera_path.h"
+#include "rgbds/synth/synthetic_sequence.h"
+#include "scene.h"
+#include "texture.h"
+
+namespace rgbds::synth {
+namespace {
+
+TEST(SynthScene, HasAtLeastEightObjectsOfFiveClassesInsideTheRoom) {
+  const Scene scene = BuildScene(1);
+  EXPECT_GE(scene.objects.size(), 8u);
+  std::vector<bool> seen(kNumClasses, false);
+  for (const Primitive& object : scene.objects) {
+    ASSERT_GT(object.class_id, kVoid);
+    ASSERT_LT(object.class_id, kNumClasses);
+    seen[object.class_id] = true;
+    for (const Eigen::Vector3d& corner : object.WorldCorners()) {
+      EXPECT_TRUE((corner.array() >= scene.room.min_corner.array() - 1e-9).all()) << corner;
+      EXPECT_TRUE((corner.array() <= scene.room.max_corner.array() + 1e-9).all()) << corner;
+    }
+  }
+  EXPECT_GE(std::count(seen.begin(), seen.end(), true), 5);
+  const Eigen::Vector3d size = scene.room.max_corner - scene.room.min_corner;
+  EXPECT_GE(std::max(size.x(), size.y()), 5.0);
+  EXPECT_GE(std::min(size.x(), size.y()), 4.0);
+  EXPECT_GE(size.z(), 2.5);
+}
+
+TEST(SynthScene, EverySeedKeepsObjectsClearOfTheCameraPath) {
+  const std::vector<Pose> path = SyntheticTrajectory(SyntheticOptions());
+  for (std::uint64_t seed = 0; seed < 40; ++seed) {
+    const Scene scene = BuildScene(seed);
+    for (const Pose& T_world_cam : path) {
+      for (const Primitive& object : scene.objects) {
+        ASSERT_GT(object.BoundingBoxDistance(T_world_cam.translation()), 0.4) << "seed " << seed;
+      }
+    }
+  }
+}
+
+TEST(SynthScene, SeedMovesObjectsAndChangesTextures) {
+  const Scene a = BuildScene(1);
+  const Scene b = BuildScene(2);
+  ASSERT_EQ(a.objects.size(), b.objects.size());
+  int moved = 0;
+  int recoloured = 0;
+  for (std::size_t i = 0; i < a.objects.size(); ++i) {
+    EXPECT_EQ(a.objects[i].class_id, b.objects[i].class_id);
+    moved += (a.objects[i].center_world - b.objects[i].center_world).norm() > 1e-3 ? 1 : 0;
+    recoloured += a.objects[i].material.seed != b.objects[i].material.seed ? 1 : 0;
+  }
+  EXPECT_GT(moved, static_cast<int>(a.objects.size()) / 2);
+  EXPECT_EQ(recoloured, static_cast<int>(a.objects.size()));
+}
+
+// The screen-tile culling must be conservative: the culled render equals tracing every object.
+TEST(SynthRenderer, TileCullingMissesNothing) {
+  SyntheticOptions options;
+  options.width = 160;
+  options.height = 120;
+  const PinholeCamera camera = SyntheticCamera(options);
+  const Scene scene = BuildScene(3);
+  SceneRenderer renderer(scene, camera);
+  RenderedFrame frame;
+  for (const double phase : {0.0, 0.13, 0.41, 0.77}) {
+    const Pose T_world_cam = CameraPathPose(phase);
+    renderer.Render(T_world_cam, 2, &frame);
+    int mismatches = 0;
+    for (int v = 0; v < camera.height(); ++v) {
+      for (int u = 0; u < camera.width(); ++u) {
+        const RayHit hit = renderer.TraceUnculled(T_world_cam, u, v);
+        mismatches += static_cast<float>(hit.t) != frame.depth.at<float>(v, u) ? 1 : 0;
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << "phase " << phase;
+  }
+}
+
+// Depth is the z coordinate in the camera frame of the surface hit by the pixel-centre ray.
+TEST(SynthRenderer, DepthIsAlongTheOpticalAxisToTheAnalyticSurface) {
+  SyntheticOptions options;
+  options.width = 64;
+  options.height = 48;
+  const PinholeCamera camera = SyntheticCamera(options);
+  Scene scene = BuildScene(1);
+  scene.objects.clear();  // the bare room: depth is known in closed form
+  SceneRenderer renderer(scene, camera);
+  RenderedFrame frame;
+  // Camera at the room centre at 1.3 m, looking along world +x (level).
+  Eigen::Matrix3d R_world_cam;
+  R_world_cam.col(0) = -Eigen::Vector3d::UnitY();
+  R_world_cam.col(1) = -Eigen::Vector3d::UnitZ();
+  R_world_cam.col(2) = Eigen::Vector3d::UnitX();
+  const Pose T_world_cam = MakePose(R_world_cam, Eigen::Vector3d(0.0, 0.0, 1.3));
+  renderer.Render(T_world_cam, 1, &frame);
+  // The central pixels see the +x wall 2.5 m ahead: depth 2.5 wherever it is hit (a plane
+  // parallel to the image), not the longer ray length.
+  for (int v = 16; v < 32; ++v) {
+    for (int u = 16; u < 48; ++u) {
+      EXPECT_NEAR(frame.depth.at<float>(v, u), 2.5f, 1e-5f);
+      EXPECT_EQ(frame.class_ids.at<std::uint8_t>(v, u), kWall);
+    }
+  }
+  EXPECT_EQ(frame.class_ids.at<std::uint8_t>(47, 32), kFloor);
+  EXPECT_EQ(frame.class_ids.at<std::uint8_t>(0, 32), kCeiling);
+}
+
+TEST(SynthTexture, NoiseIsSmoothAndInTheUnitInterval) {
+  float min_value = 1.0f, max_value = 0.0f;
+  for (int i = 0; i < 2000; ++i) {
+    const float x = 0.0137f * i - 7.0f;
+    const float y = 0.0071f * i + 3.0f;
+    const float value = FractalNoise2(x, y, 4, 5U);
+    min_value = std::min(min_value, value);
+    max_value = std::max(max_value, value);
+    // Continuous: a tiny step changes the value a little.
+    EXPECT_NEAR(ValueNoise2(x, y, 5U), ValueNoise2(x + 1e-4f, y, 5U), 1e-3f);
+    EXPECT_NEAR(ValueNoise3(x, y, 0.3f, 5U), ValueNoise3(x, y, 0.3f + 1e-4f, 5U), 1e-3f);
+  }
+  EXPECT_GE(min_value, 0.0f);
+  EXPECT_LT(max_value, 1.0f);
+  EXPECT_GT(max_value - min_value, 0.3f);
+}
+
+}  // namespace
+}  // namespace rgbds::synth

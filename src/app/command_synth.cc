@@ -18,6 +18,12 @@ Action RegisterSynthCommand(CLI::App& app) {
   command->add_option("--width", options->width, "Image width")->capture_default_str();
   command->add_option("--height", options->height, "Image height")->capture_default_str();
   command->add_option("--seed", options->seed, "Scene and noise seed")->capture_default_str();
+  command->add_option("--fps", options->fps, "Frame rate (timestamps = index / fps)")
+      ->capture_default_str();
+  command
+      ->add_option("--threads", options->threads,
+                   "Rendering threads (0 = all cores; the output does not depend on it)")
+      ->capture_default_str();
   command->add_flag("--noise", options->noise, "Kinect-like depth noise and holes, image noise");
   return [out_dir, options]() {
     const SyntheticStats stats =

@@ -125,11 +125,26 @@ std::unique_ptr<Dataset> OpenScanNet(const std::filesystem::path& root,
               "no frames in {}: expected color/0.jpg, depth/0.png and pose/0.txt",
               sequence.root.string());
 
+  const std::filesystem::path intrinsics = sequence.root / "intrinsic" / "intrinsic_depth.txt";
   if (SettingsGiveCamera(options)) {
     sequence.camera = CameraFromSettings(options);
+    // ScanNet intrinsics differ per scene; a settings file copied from another scene is the
+    // usual mistake, so say so when the scene's own file disagrees.
+    if (std::filesystem::is_regular_file(intrinsics)) {
+      const PinholeCamera& chosen = sequence.camera.stored;
+      const PinholeCamera own = ReadDepthIntrinsics(intrinsics, chosen.width(), chosen.height());
+      if (std::abs(own.fx() - chosen.fx()) > 0.005 * own.fx() ||
+          std::abs(own.fy() - chosen.fy()) > 0.005 * own.fy() ||
+          std::abs(own.cx() - chosen.cx()) > 2.0 || std::abs(own.cy() - chosen.cy()) > 2.0) {
+        spdlog::warn(
+            "{}: settings camera (fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}) differs from this "
+            "scene's {} (fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}); using the settings",
+            sequence.root.string(), chosen.fx(), chosen.fy(), chosen.cx(), chosen.cy(),
+            intrinsics.string(), own.fx(), own.fy(), own.cx(), own.cy());
+      }
+    }
   } else {
     const cv::Mat first_depth = ReadImageUnchanged(frames.paths[1].front(), "depth image");
-    const std::filesystem::path intrinsics = sequence.root / "intrinsic" / "intrinsic_depth.txt";
     sequence.camera =
         LayoutCamera(ReadDepthIntrinsics(intrinsics, first_depth.cols, first_depth.rows),
                      kMillimetresPerMetre, intrinsics.string());

@@ -148,18 +148,28 @@ cv::Mat ReadLabelImage(const std::filesystem::path& path) {
   return ids;
 }
 
+namespace {
+
+// cv::imwrite reports failure by a false return or an exception, depending on the codec.
+void WriteImageFile(const std::filesystem::path& path, const cv::Mat& image, const char* what) {
+  bool written = false;
+  try {
+    written = cv::imwrite(path.string(), image);
+  } catch (const cv::Exception& exception) {
+    ThrowError("cannot write {} {} ({})", what, path.string(), exception.what());
+  }
+  RGBDS_CHECK(written, "cannot write {} {} (expected a writable folder with free space)", what,
+              path.string());
+}
+
+}  // namespace
+
 void WriteRgbImage(const std::filesystem::path& path, const cv::Mat& rgb) {
   RGBDS_CHECK(rgb.type() == CV_8UC3, "cannot write {}: image is {}, expected 8-bit 3-channel RGB",
               path.string(), DescribeImageType(rgb));
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  bool written = false;
-  try {
-    written = cv::imwrite(path.string(), bgr);
-  } catch (const cv::Exception& exception) {
-    ThrowError("cannot write image {} ({})", path.string(), exception.what());
-  }
-  RGBDS_CHECK(written, "cannot write image {}", path.string());
+  WriteImageFile(path, bgr, "image");
 }
 
 void WriteDepthImage(const std::filesystem::path& path, const cv::Mat& depth_metres,
@@ -180,13 +190,14 @@ void WriteDepthImage(const std::filesystem::path& path, const cv::Mat& depth_met
       out[col] = representable ? static_cast<std::uint16_t>(value) : 0;
     }
   }
-  bool written = false;
-  try {
-    written = cv::imwrite(path.string(), stored);
-  } catch (const cv::Exception& exception) {
-    ThrowError("cannot write depth image {} ({})", path.string(), exception.what());
-  }
-  RGBDS_CHECK(written, "cannot write depth image {}", path.string());
+  WriteImageFile(path, stored, "depth image");
+}
+
+void WriteLabelImage(const std::filesystem::path& path, const cv::Mat& class_ids) {
+  RGBDS_CHECK(class_ids.type() == CV_8UC1 || class_ids.type() == CV_16UC1,
+              "cannot write label image {}: image is {}, expected 8- or 16-bit single-channel",
+              path.string(), DescribeImageType(class_ids));
+  WriteImageFile(path, class_ids, "label image");
 }
 
 }  // namespace rgbds

@@ -7,10 +7,10 @@
 #include <system_error>
 
 #include <fmt/format.h>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
+#include <opencv2/core.hpp>
 
 #include "rgbds/core/error.h"
+#include "rgbds/io/image_io.h"
 
 namespace rgbds::synth {
 
@@ -170,23 +170,11 @@ void WriteTextFile(const fs::path& path, const std::string& text) {
 
 void WriteFrameImages(const fs::path& out_dir, int index, const cv::Mat& rgb, const cv::Mat& depth,
                       const cv::Mat& class_ids) {
-  cv::Mat bgr;
-  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);  // imwrite expects BGR
-  cv::Mat depth_millimetres;
-  // Rounded to the nearest millimetre; 0 stays 0 (missing).
-  depth.convertTo(depth_millimetres, CV_16UC1, 1000.0);
-  const auto write = [](const fs::path& path, const cv::Mat& image) {
-    bool written = false;
-    try {
-      written = cv::imwrite(path.string(), image);
-    } catch (const cv::Exception& exception) {
-      ThrowError("cannot write {}: {}", path.string(), exception.what());
-    }
-    RGBDS_CHECK(written, "cannot write {}", path.string());
-  };
-  write(out_dir / "rgb" / fmt::format("rgb_{}.png", index), bgr);
-  write(out_dir / "depth" / fmt::format("depth_{}.png", index), depth_millimetres);
-  write(out_dir / "semantic_class" / fmt::format("semantic_class_{}.png", index), class_ids);
+  WriteRgbImage(out_dir / "rgb" / fmt::format("rgb_{}.png", index), rgb);
+  // Millimetres, as the Semantic-NeRF layout stores them; 0 stays 0 (missing).
+  WriteDepthImage(out_dir / "depth" / fmt::format("depth_{}.png", index), depth, 1000.0);
+  WriteLabelImage(out_dir / "semantic_class" / fmt::format("semantic_class_{}.png", index),
+                  class_ids);
 }
 
 }  // namespace rgbds::synth

@@ -124,6 +124,12 @@ TEST(ImageIo, WritersRoundTrip) {
   EXPECT_EQ(read.at<float>(0, 2), 0.0f);  // negative: missing
   EXPECT_EQ(read.at<float>(0, 3), 0.0f);  // beyond 65.535 m at 1000 per metre: missing
   EXPECT_RGBDS_ERROR(WriteRgbImage(dir / "no_such_folder" / "x.png", rgb), "x.png");
+  cv::Mat labels = (cv::Mat_<std::uint16_t>(1, 3) << 0, 7, 1234);
+  WriteLabelImage(dir / "labels.png", labels);
+  const cv::Mat labels_read = ReadLabelImage(dir / "labels.png");
+  EXPECT_EQ(labels_read.at<std::uint16_t>(0, 1), 7);
+  EXPECT_EQ(labels_read.at<std::uint16_t>(0, 2), 1234);
+  EXPECT_RGBDS_ERROR(WriteLabelImage(dir / "bad.png", rgb), "expected 8- or 16-bit");
 }
 
 }  // namespace

@@ -35,6 +35,8 @@ void WriteRgbImage(const std::filesystem::path& path, const cv::Mat& rgb);
 // and out-of-range values are written as 0 (missing).
 void WriteDepthImage(const std::filesystem::path& path, const cv::Mat& depth_metres,
                      double depth_factor);
+// Writes CV_8UC1 or CV_16UC1 class ids as a PNG of the same depth.
+void WriteLabelImage(const std::filesystem::path& path, const cv::Mat& class_ids);
 
 // "8-bit 3-channel", "16-bit single-channel", "32-bit float single-channel": for messages.
 std::string DescribeImageType(const cv::Mat& image);

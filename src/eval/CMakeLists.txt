@@ -1,3 +1,4 @@
 rgbds_library(rgbds_eval
-  SOURCES trajectory_metrics.cc
-  PUBLIC_DEPS rgbds_core rgbds_io)
+  SOURCES evaluation_protocol.cc run_folder.cc trajectory_metrics.cc
+  PUBLIC_DEPS rgbds_core rgbds_io
+  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_imgcodecs)

@@ -1,3 +1,3 @@
 rgbds_test(rgbds_eval_tests
-  SOURCES trajectory_metrics_test.cc
-  DEPS rgbds_eval)
+  SOURCES evaluation_protocol_test.cc run_folder_test.cc trajectory_metrics_test.cc
+  DEPS rgbds_eval opencv_imgcodecs)

@@ -23,6 +23,11 @@ function(rgbds_library name)
   target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR}/include)
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   rgbds_target_defaults(${name})
+  if(RGBDS_NATIVE)
+    # Public: Eigen's alignment (and so the layout of every fixed-size member) depends on the
+    # instruction set, so whatever links these libraries must be compiled with the same -march.
+    target_compile_options(${name} INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
+  endif()
 endfunction()
 
 # rgbds_test(NAME SOURCES ... DEPS ...): one GoogleTest executable registered with ctest.

@@ -33,4 +33,5 @@ Gaussian.useSemantic: 0
 
 # --- Evaluation (this project) ----------------------------------------------------------------
 Eval.maxTimeDifference: 0.02
-Eval.protocol: "every-5"
+Eval.protocol: ""  # empty: every-5 and non-keyframes side by side
+Eval.alignment: "se3"

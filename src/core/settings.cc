@@ -210,6 +210,11 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
 void ParseEval(KeyReader& reader, EvalOptions* eval) {
   reader.Read("Eval.maxTimeDifference", &eval->max_time_difference);
   reader.Read("Eval.protocol", &eval->protocol);
+  reader.Read("Eval.alignment", &eval->alignment);
+  reader.Read("Eval.rpeFrameDelta", &eval->rpe_frame_delta);
+  reader.Read("Eval.rpeDistanceDelta", &eval->rpe_distance_delta);
+  reader.Read("Eval.rpeAllPairs", &eval->rpe_all_pairs);
+  reader.Read("Eval.lpipsModel", &eval->lpips_model);
 }
 
 }  // namespace
@@ -288,11 +293,18 @@ void EvalOptions::Check() const {
   const bool every_n = protocol.rfind("every-", 0) == 0 && protocol.size() > 6 &&
                        protocol.find_first_not_of("0123456789", 6) == std::string::npos &&
                        std::stoi(protocol.substr(6)) > 0;
-  RGBDS_CHECK(
-      every_n || protocol == "all" || protocol == "keyframes" || protocol == "non-keyframes",
-      "key 'Eval.protocol' is '{}', expected every-N (N > 0), all, keyframes or "
-      "non-keyframes",
-      protocol);
+  RGBDS_CHECK(protocol.empty() || every_n || protocol == "all" || protocol == "keyframes" ||
+                  protocol == "non-keyframes",
+              "key 'Eval.protocol' is '{}', expected every-N (N > 0), all, keyframes or "
+              "non-keyframes",
+              protocol);
+  RGBDS_CHECK(alignment == "se3" || alignment == "sim3" || alignment == "none",
+              "key 'Eval.alignment' is '{}', expected se3, sim3 or none", alignment);
+  RGBDS_CHECK(rpe_frame_delta >= 0, "key 'Eval.rpeFrameDelta' is {}, expected 0 (off) or more",
+              rpe_frame_delta);
+  RGBDS_CHECK(std::isfinite(rpe_distance_delta) && rpe_distance_delta >= 0.0,
+              "key 'Eval.rpeDistanceDelta' is {}, expected 0 (off) or a distance in metres",
+              rpe_distance_delta);
 }
 
 void Settings::Check() const {

@@ -65,29 +65,64 @@ ErrorStatistics ComputeStatistics(std::vector<double> errors) {
   return stats;
 }
 
+void ValidateTrajectory(const Trajectory& trajectory, const std::string& source) {
+  RGBDS_CHECK(!trajectory.empty(), "{}: the trajectory has no poses", source);
+  for (std::size_t i = 0; i < trajectory.size(); ++i) {
+    const StampedPose& pose = trajectory[i];
+    RGBDS_CHECK(std::isfinite(pose.timestamp),
+                "{}: pose {} has timestamp {}, expected a finite time", source, i, pose.timestamp);
+    const Eigen::Vector3d translation = pose.T_world_cam.translation();
+    RGBDS_CHECK(translation.allFinite(),
+                "{}: pose {} (timestamp {:.6f}) has position ({} {} {}), expected finite values",
+                source, i, pose.timestamp, translation.x(), translation.y(), translation.z());
+    const Eigen::Matrix3d rotation = pose.T_world_cam.linear();
+    RGBDS_CHECK(rotation.allFinite(),
+                "{}: pose {} (timestamp {:.6f}) has a rotation with non-finite entries", source, i,
+                pose.timestamp);
+    const double orthonormality_error =
+        (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+    RGBDS_CHECK(orthonormality_error <= 1e-6 && rotation.determinant() > 0.0,
+                "{}: pose {} (timestamp {:.6f}) has a rotation block with |R^T R - I| = {:.3g} "
+                "and det R = {:.6g}, expected an orthonormal matrix with determinant +1 (to 1e-6)",
+                source, i, pose.timestamp, orthonormality_error, rotation.determinant());
+    if (i > 0 && !(pose.timestamp > trajectory[i - 1].timestamp)) {
+      ThrowError(
+          "{}: pose {} has timestamp {:.6f}, {} pose {} ({:.6f}), expected strictly increasing "
+          "timestamps (a trajectory file is written in time order; repeated or out-of-order poses "
+          "mean concatenated runs or a corrupt file)",
+          source, i, pose.timestamp,
+          pose.timestamp == trajectory[i - 1].timestamp ? "the same as" : "before", i - 1,
+          trajectory[i - 1].timestamp);
+    }
+  }
+}
+
 AbsoluteTrajectoryError ComputeAbsoluteTrajectoryError(const Trajectory& estimate,
                                                        const Trajectory& ground_truth,
-                                                       const Association& association) {
-  RGBDS_CHECK(association.size() >= 3,
-              "only {} poses could be associated by timestamp, expected at least 3 for alignment "
-              "(check that both trajectories use the same clock)",
-              association.size());
+                                                       const Association& association,
+                                                       AlignmentKind alignment) {
+  const std::size_t minimum = alignment == AlignmentKind::kNone ? 1 : 3;
+  RGBDS_CHECK(association.size() >= minimum,
+              "only {} of {} estimated poses are associated by timestamp with the {} reference "
+              "poses, expected at least {} for {} alignment: check that both trajectories use the "
+              "same clock and time origin (a time offset?) and the association limit "
+              "(Eval.maxTimeDifference)",
+              association.size(), estimate.size(), ground_truth.size(), minimum,
+              AlignmentName(alignment));
   Eigen::Matrix3Xd estimated_positions(3, association.size());
-  Eigen::Matrix3Xd true_positions(3, association.size());
+  Eigen::Matrix3Xd reference_positions(3, association.size());
   for (std::size_t k = 0; k < association.size(); ++k) {
     estimated_positions.col(k) = estimate[association[k].first].T_world_cam.translation();
-    true_positions.col(k) = ground_truth[association[k].second].T_world_cam.translation();
+    reference_positions.col(k) = ground_truth[association[k].second].T_world_cam.translation();
   }
   AbsoluteTrajectoryError ate;
   ate.associated = association.size();
-  // Eigen's Umeyama solves the same least-squares problem as Horn's closed form used by TUM's
-  // evaluate_ate.py, with the determinant correction that rules out reflections.
-  ate.T_groundtruth_estimate.matrix() =
-      Eigen::umeyama(estimated_positions, true_positions, /*with_scaling=*/false);
+  ate.alignment = AlignPositions(estimated_positions, reference_positions, alignment);
   ate.errors.resize(association.size());
   for (std::size_t k = 0; k < association.size(); ++k) {
-    ate.errors[k] =
-        (ate.T_groundtruth_estimate * estimated_positions.col(k) - true_positions.col(k)).norm();
+    ate.errors[k] = (ate.alignment.Apply(Eigen::Vector3d(estimated_positions.col(k))) -
+                     reference_positions.col(k))
+                        .norm();
   }
   ate.translation = ComputeStatistics(ate.errors);
   return ate;

@@ -92,6 +92,8 @@ std::unique_ptr<Dataset> OpenDataset(const std::filesystem::path& root,
   ThrowError("internal error: no reader chosen for dataset {}", folder.string());
 }
 
+Trajectory Dataset::ReferenceTrajectory() const { return GroundTruthTrajectory(*this); }
+
 Trajectory GroundTruthTrajectory(const Dataset& dataset) {
   Trajectory trajectory;
   for (std::size_t i = 0; i < dataset.size(); ++i) {

@@ -36,6 +36,11 @@ class FileSequenceDataset final : public Dataset {
 
   DatasetLayout layout() const override { return sequence_.layout; }
 
+  Trajectory ReferenceTrajectory() const override {
+    if (sequence_.reference_trajectory.empty()) return Dataset::ReferenceTrajectory();
+    return sequence_.reference_trajectory;
+  }
+
   FrameData Load(std::size_t index) const override {
     RGBDS_CHECK(index < size(), "frame index {} is out of range: dataset {} has {} frames", index,
                 root_.string(), size());

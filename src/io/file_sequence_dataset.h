@@ -53,6 +53,9 @@ struct FileSequence {
   std::vector<FrameFiles> frames;
   std::vector<double> timestamps;
   std::vector<std::optional<Pose>> ground_truth;
+  // Every pose of a ground-truth file that is sampled finer than the frames (TUM's 100 Hz
+  // groundtruth.txt): Dataset::ReferenceTrajectory(). Empty: the per-frame ground truth is it.
+  Trajectory reference_trajectory;
   bool has_semantics = false;
   // Raw stored id -> class id (ScanNet ids -> NYU40); ids beyond the table map to 0 (void).
   // Empty: ids are used as stored.

@@ -252,6 +252,10 @@ std::unique_ptr<Dataset> OpenTum(const std::filesystem::path& root,
     spdlog::info("{}: {} of {} frames have no ground-truth pose within {} s",
                  sequence.root.string(), without_ground_truth, pairs.size(), max_difference);
   }
+  // Evaluation associates the estimate with every motion-capture pose, as evaluate_ate.py does.
+  for (std::size_t k = 0; k < ground_truth.timestamps.size(); ++k) {
+    sequence.reference_trajectory.push_back({ground_truth.timestamps[k], ground_truth.poses[k]});
+  }
   return MakeFileSequenceDataset(std::move(sequence));
 }
 

@@ -100,6 +100,8 @@ TEST(Settings, ReadsOrbSlam3FileUnchanged) {
   EXPECT_DOUBLE_EQ(settings.gaussian.lambda_rgb, 0.2);
   EXPECT_EQ(settings.dataset.layout, "auto");
   EXPECT_DOUBLE_EQ(settings.eval.max_time_difference, 0.02);
+  EXPECT_EQ(settings.eval.protocol, "");  // every-5 and non-keyframes side by side
+  EXPECT_EQ(settings.eval.alignment, "se3");
 }
 
 TEST(Settings, ReadsProjectSectionsAndRescale) {
@@ -107,7 +109,8 @@ TEST(Settings, ReadsProjectSectionsAndRescale) {
   text +=
       "Camera.newWidth: 320\nCamera.newHeight: 240\nDataset.layout: \"tum\"\n"
       "Dataset.maxTimeDifference: 0.03\nGaussian.pyramidLevels: 2\nGaussian.useSemantic: 0\n"
-      "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\n";
+      "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\nEval.alignment: \"sim3\"\n"
+      "Eval.rpeDistanceDelta: 0.5\nEval.rpeAllPairs: 1\nEval.lpipsModel: \"lpips.onnx\"\n";
   const Settings settings = ParseSettings(text, "x.yaml");
   EXPECT_EQ(settings.dataset.layout, "tum");
   EXPECT_DOUBLE_EQ(settings.dataset.max_time_difference, 0.03);
@@ -115,6 +118,10 @@ TEST(Settings, ReadsProjectSectionsAndRescale) {
   EXPECT_FALSE(settings.gaussian.use_semantic);
   EXPECT_DOUBLE_EQ(settings.gaussian.lambda_rgb, 0.3);
   EXPECT_EQ(settings.eval.protocol, "non-keyframes");
+  EXPECT_EQ(settings.eval.alignment, "sim3");
+  EXPECT_DOUBLE_EQ(settings.eval.rpe_distance_delta, 0.5);
+  EXPECT_TRUE(settings.eval.rpe_all_pairs);
+  EXPECT_EQ(settings.eval.lpips_model, "lpips.onnx");
   const PinholeCamera effective = settings.camera.EffectiveCamera();
   EXPECT_EQ(effective.width(), 320);
   EXPECT_DOUBLE_EQ(effective.fx(), 517.306408 / 2);
@@ -201,6 +208,9 @@ INSTANTIATE_TEST_SUITE_P(
                 "Gaussian.pyramidLevels"},
         BadCase{"bad_bool", "Gaussian.useDepth", "Gaussian.useDepth: maybe", "Gaussian.useDepth"},
         BadCase{"bad_protocol", "Eval.protocol", "Eval.protocol: \"every-0\"", "Eval.protocol"},
+        BadCase{"bad_alignment", "Eval.alignment", "Eval.alignment: \"affine\"", "Eval.alignment"},
+        BadCase{"negative_rpe_delta", "Eval.rpeFrameDelta", "Eval.rpeFrameDelta: -1",
+                "Eval.rpeFrameDelta"},
         BadCase{"list_value", "Camera1.cx", "Camera1.cx: [1, 2]", "Camera1.cx"},
         BadCase{"half_rescale", "Camera.newWidth", "Camera.newWidth: 320", "newWidth"}),
     [](const ::testing::TestParamInfo<BadCase>& param_info) {

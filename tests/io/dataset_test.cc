@@ -76,6 +76,11 @@ TEST(Dataset, GroundTruthTrajectorySkipsFramesWithout) {
   ASSERT_EQ(trajectory.size(), 2u);
   EXPECT_EQ(trajectory[1].timestamp, dataset->timestamp(2));
   ExpectPoseNear(trajectory[1].T_world_cam, TestPose(2), 1e-12);
+  // Layouts with one pose per frame evaluate against the per-frame ground truth.
+  const Trajectory reference = dataset->ReferenceTrajectory();
+  ASSERT_EQ(reference.size(), 2u);
+  EXPECT_EQ(reference[1].timestamp, trajectory[1].timestamp);
+  ExpectPoseNear(reference[1].T_world_cam, TestPose(2), 1e-12);
 }
 
 // The corpus of broken inputs: each case breaks a 3-frame Semantic-NeRF (or TUM) folder in one

@@ -34,6 +34,34 @@ TEST(TumReader, AssociatesListsAndGroundTruth) {
   EXPECT_EQ(frame.depth.at<float>(2, 3), static_cast<float>(TestDepthValue(3, 2, 3) / 5000.0));
 }
 
+TEST(TumReader, ReferenceTrajectoryIsEveryGroundTruthPose) {
+  TempDir dir;
+  WriteTum(dir.path(), 4);  // two ground-truth poses per frame: +2 ms and +15 ms
+  const Settings settings = TumTestSettings();
+  DatasetOpenOptions options;
+  options.settings = &settings;
+  const auto dataset = OpenDataset(dir.path(), options);
+  const Trajectory reference = dataset->ReferenceTrajectory();
+  ASSERT_EQ(reference.size(), 8u);
+  for (int i = 0; i < 4; ++i) {
+    // groundtruth.txt stores 6 decimals.
+    EXPECT_NEAR(reference[2 * i].timestamp, TumRgbTime(i) + 0.002, 5e-7);
+    ExpectPoseNear(reference[2 * i].T_world_cam, TestPose(i), 1e-9);
+    EXPECT_NEAR(reference[2 * i + 1].timestamp, TumRgbTime(i) + 0.015, 5e-7);
+    ExpectPoseNear(reference[2 * i + 1].T_world_cam, TestPose(i + 100), 1e-9);
+    // The per-frame ground truth stays the nearest pose.
+    ExpectPoseNear(*dataset->ground_truth(i), TestPose(i), 1e-9);
+  }
+  // Frames dropped for lack of depth do not shrink the reference.
+  WriteText(dir / "depth.txt", fmt::format("{0:.6f} depth/{0:.6f}.png\n", TumDepthTime(0)));
+  const auto one_frame = OpenDataset(dir.path(), options);
+  ASSERT_EQ(one_frame->size(), 1u);
+  EXPECT_EQ(one_frame->ReferenceTrajectory().size(), 8u);
+
+  std::filesystem::remove(dir / "groundtruth.txt");
+  EXPECT_TRUE(OpenDataset(dir.path(), options)->ReferenceTrajectory().empty());
+}
+
 TEST(TumReader, DropsRgbWithoutDepthWithinTheLimit) {
   TempDir dir;
   WriteTum(dir.path(), 4);
@@ -218,6 +246,20 @@ TEST_F(TumSharedData, Fr1Rpy250) {
   const auto associated = OpenDataset(copy);
   EXPECT_EQ(associated->size(), 250u);
   EXPECT_DOUBLE_EQ(associated->timestamp(0), 1305031229.528748);
+}
+
+TEST_F(TumSharedData, Fr1Rpy250ReferenceIsTheWholeGroundTruthFile) {
+  const auto dataset = OpenDataset(root_);
+  // groundtruth.txt of fr1/rpy: 2742 motion-capture poses (3 comment lines), the first and last
+  // as in the file.
+  const Trajectory reference = dataset->ReferenceTrajectory();
+  ASSERT_EQ(reference.size(), 2742u);
+  EXPECT_DOUBLE_EQ(reference.front().timestamp, 1305031225.9334);
+  EXPECT_NEAR(reference.front().T_world_cam.translation().x(), 1.3357, 1e-12);
+  for (std::size_t k = 1; k < reference.size(); ++k) {
+    ASSERT_GT(reference[k].timestamp, reference[k - 1].timestamp) << k;
+  }
+  EXPECT_EQ(GroundTruthTrajectory(*dataset).size(), 250u);
 }
 
 }  // namespace

@@ -89,7 +89,18 @@ struct EvalOptions {
   // Eval.maxTimeDifference: trajectory association limit in seconds (TUM's evaluate_ate default).
   double max_time_difference = 0.02;
   // Eval.protocol: which frames image metrics use: every-N, all, keyframes, non-keyframes.
-  std::string protocol = "every-5";
+  // Empty (the default): report every-5 and non-keyframes side by side.
+  std::string protocol;
+  // Eval.alignment: trajectory alignment before ATE: se3 (TUM/evo -a), sim3 (evo -as) or none.
+  std::string alignment = "se3";
+  // Eval.rpeFrameDelta: RPE spacing in associated frames (evo's default 1); 0 = off.
+  int rpe_frame_delta = 1;
+  // Eval.rpeDistanceDelta: RPE spacing in metres of ground-truth path; 0 = off.
+  double rpe_distance_delta = 0.1;
+  // Eval.rpeAllPairs: RPE from every pose instead of consecutive, non-overlapping pairs.
+  bool rpe_all_pairs = false;
+  // Eval.lpipsModel: ONNX LPIPS model (relative paths are relative to the settings file).
+  std::string lpips_model;
 
   void Check() const;
 };

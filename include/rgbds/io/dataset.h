@@ -61,6 +61,12 @@ class Dataset {
   const std::optional<Pose>& ground_truth(std::size_t index) const {
     return ground_truth_.at(index);
   }
+  // The trajectory an estimate is evaluated against (rgbds_eval associates the estimate with it
+  // by timestamp). TUM: every pose of groundtruth.txt (motion capture at 100 Hz), as TUM's
+  // evaluate_ate.py uses it, rather than the per-frame nearest poses of ground_truth(i), which are
+  // up to Dataset.maxTimeDifference away from the frame time (centimetres at fr1 speeds). Other
+  // layouts: the per-frame ground truth, GroundTruthTrajectory(*this). Sorted by timestamp.
+  virtual Trajectory ReferenceTrajectory() const;
   bool has_semantics() const { return has_semantics_; }
   // Colours of the semantic class ids (the dataset's own palette file or the default palette).
   const SemanticPalette& palette() const { return palette_; }
@@ -112,7 +118,8 @@ DatasetLayout DetectLayout(const std::filesystem::path& root);
 std::unique_ptr<Dataset> OpenDataset(const std::filesystem::path& root,
                                      const DatasetOpenOptions& options = {});
 
-// The frames that have ground truth, as a trajectory (timestamp, T_world_cam).
+// The frames that have ground truth, as a trajectory (timestamp, T_world_cam). For evaluation use
+// Dataset::ReferenceTrajectory(), which is finer for TUM.
 Trajectory GroundTruthTrajectory(const Dataset& dataset);
 
 }  // namespace rgbds

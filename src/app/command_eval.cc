@@ -1,36 +1,81 @@
 #include <filesystem>
-#include <fstream>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "rgbds/core/error.h"
-#include "rgbds/eval/trajectory_metrics.h"
-#include "rgbds/io/trajectory_io.h"
+#include "rgbds/eval/run_evaluation.h"
 
 namespace rgbds::app {
 namespace {
 
-nlohmann::json ToJson(const ErrorStatistics& stats, double unit) {
-  return {{"count", stats.count},          {"rmse", stats.rmse * unit}, {"mean", stats.mean * unit},
-          {"median", stats.median * unit}, {"std", stats.std * unit},   {"min", stats.min * unit},
-          {"max", stats.max * unit}};
+std::string Figure(const nlohmann::json& value, const char* format = "{:.4f}") {
+  if (value.is_null()) return "n/a";
+  return fmt::format(fmt::runtime(format), value.get<double>());
 }
 
-// Writes `text` to `path` through a temporary file and a rename, so that an interrupted write never
-// leaves a truncated metrics file behind.
-void WriteFileAtomically(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream file(temporary);
-    RGBDS_CHECK(static_cast<bool>(file), "{}: cannot write (expected a writable run folder)",
-                temporary.string());
-    file << text;
-    file.flush();
-    RGBDS_CHECK(static_cast<bool>(file), "{}: write failed (disk full?)", temporary.string());
+void PrintStatistics(const std::string& label, const nlohmann::json& stats) {
+  fmt::print("  {:<24} rmse {}  mean {}  median {}  std {}  min {}  max {}\n", label,
+             Figure(stats["rmse"]), Figure(stats["mean"]), Figure(stats["median"]),
+             Figure(stats["std"]), Figure(stats["min"]), Figure(stats["max"]));
+}
+
+void PrintSummary(const nlohmann::json& metrics) {
+  const nlohmann::json& trajectory = metrics["trajectory"];
+  fmt::print(
+      "trajectory: {} of {} poses associated with {} reference poses (|dt| < {} s), {} "
+      "alignment",
+      trajectory["associated_poses"].get<std::size_t>(),
+      trajectory["estimated_poses"].get<std::size_t>(),
+      trajectory["reference_poses"].get<std::size_t>(),
+      trajectory["max_time_difference_s"].get<double>(),
+      trajectory["alignment"].get<std::string>());
+  if (trajectory["alignment"] == "sim3") {
+    fmt::print(" (scale {:.6f})", trajectory["alignment_scale"].get<double>());
   }
-  std::filesystem::rename(temporary, path);
+  fmt::print("\n");
+  PrintStatistics("ATE (cm)", trajectory["ate_cm"]);
+  for (const char* key : {"rpe_frames", "rpe_distance"}) {
+    const nlohmann::json& rpe = trajectory[key];
+    if (rpe.is_null()) continue;
+    const std::string delta = fmt::format("{}{}", rpe["delta"].get<double>(),
+                                          rpe["delta_unit"] == "m" ? " m" : " frame(s)");
+    PrintStatistics("RPE " + delta + " (cm)", rpe["translation_cm"]);
+    PrintStatistics("RPE " + delta + " (deg)", rpe["rotation_deg"]);
+  }
+  if (!metrics["timing"].is_null()) {
+    const nlohmann::json& timing = metrics["timing"];
+    fmt::print("timing: tracking {} ms median, {} ms p95, {} FPS; mapping {} it/s, {} FPS\n",
+               Figure(timing["tracking_ms_median"], "{:.2f}"),
+               Figure(timing["tracking_ms_p95"], "{:.2f}"),
+               Figure(timing["tracking_fps"], "{:.2f}"),
+               Figure(timing["mapping_iterations_per_second"], "{:.1f}"),
+               Figure(timing["mapping_fps"], "{:.2f}"));
+  }
+  if (metrics["images"].is_null()) {
+    fmt::print("images: {}\n", metrics["images_note"].get<std::string>());
+  } else {
+    fmt::print("{:<15} {:>7} {:>9} {:>9} {:>7} {:>7} {:>7} {:>9} {:>7} {:>7}\n", "images", "frames",
+               "PSNR dB", "PSNR(d)", "SSIM", "SSIM3dgs", "LPIPS", "depth cm", "mIoU", "acc");
+    for (const auto& [name, protocol] : metrics["images"].items()) {
+      if (protocol.contains("note")) {
+        fmt::print("{:<15} {}\n", name, protocol["note"].get<std::string>());
+        continue;
+      }
+      const nlohmann::json& semantic = protocol["semantic"];
+      fmt::print(
+          "{:<15} {:>7} {:>9} {:>9} {:>7} {:>7} {:>7} {:>9} {:>7} {:>7}\n", name,
+          protocol["rendered_frames"].get<std::size_t>(), Figure(protocol["psnr_db"], "{:.2f}"),
+          Figure(protocol["psnr_valid_depth_db"], "{:.2f}"), Figure(protocol["ssim"]),
+          Figure(protocol["ssim_3dgs"]), Figure(protocol["lpips"]), Figure(protocol["depth_l1_cm"]),
+          semantic.is_null() ? "n/a" : Figure(semantic["miou"]),
+          semantic.is_null() ? "n/a" : Figure(semantic["pixel_accuracy"]));
+    }
+  }
+  for (const nlohmann::json& warning : metrics["warnings"]) {
+    fmt::print("warning: {}\n", warning.get<std::string>());
+  }
 }
 
 }  // namespace
@@ -39,49 +84,55 @@ Action RegisterEvalCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "eval", "Evaluate a run folder against the dataset's ground truth (writes metrics.json)");
   auto run_dir = std::make_shared<std::string>();
+  auto protocols = std::make_shared<std::vector<std::string>>();
+  auto lpips_model = std::make_shared<std::string>();
+  auto alignment = std::make_shared<std::string>();
   auto arguments = std::make_shared<DatasetArguments>();
-  command->add_option("--run", *run_dir, "Run folder holding trajectory.txt")->required();
+  command->add_option("--run", *run_dir, "Run folder holding trajectory.txt (and renders/)")
+      ->required();
   arguments->AddTo(*command);
-  return [run_dir, arguments]() {
-    const std::filesystem::path run(*run_dir);
-    const std::filesystem::path trajectory_path = run / "trajectory.txt";
-    RGBDS_CHECK(std::filesystem::is_regular_file(trajectory_path),
-                "{}: no trajectory file (expected the TUM-format trajectory of the run)",
-                trajectory_path.string());
+  command->add_option("--protocol", *protocols,
+                      "Frames for image metrics: every-N, all, keyframes, non-keyframes; repeat "
+                      "for several (default: Eval.protocol, else every-5 and non-keyframes)");
+  command->add_option("--lpips-model", *lpips_model,
+                      "ONNX LPIPS model (two 1x3xHxW inputs in [-1, 1]); default Eval.lpipsModel");
+  command->add_option("--alignment", *alignment,
+                      "Trajectory alignment: se3, sim3 or none (default: Eval.alignment, se3)");
+  return [run_dir, protocols, lpips_model, alignment, arguments]() {
+    const RunFolder run = RunFolder::Read(*run_dir);
     std::optional<Settings> settings;
     const std::unique_ptr<Dataset> dataset = arguments->Open(&settings);
-    const double max_difference =
-        settings ? settings->eval.max_time_difference : EvalOptions{}.max_time_difference;
+    const EvalOptions eval_settings = settings ? settings->eval : EvalOptions{};
 
-    const Trajectory estimate = ReadTumTrajectory(trajectory_path);
-    const Trajectory ground_truth = GroundTruthTrajectory(*dataset);
-    RGBDS_CHECK(!ground_truth.empty(),
-                "{}: the dataset has no ground-truth poses to evaluate against",
-                dataset->root().string());
-    const Association association = AssociateByTimestamp(estimate, ground_truth, max_difference);
-    const AbsoluteTrajectoryError ate =
-        ComputeAbsoluteTrajectoryError(estimate, ground_truth, association);
+    RunEvaluationOptions options;
+    options.trajectory.max_time_difference = eval_settings.max_time_difference;
+    options.trajectory.alignment =
+        ParseAlignmentKind(alignment->empty() ? eval_settings.alignment : *alignment);
+    options.trajectory.rpe_frame_delta = static_cast<std::size_t>(eval_settings.rpe_frame_delta);
+    options.trajectory.rpe_distance_delta = eval_settings.rpe_distance_delta;
+    options.trajectory.rpe_all_pairs = eval_settings.rpe_all_pairs;
+    std::vector<std::string> protocol_names = *protocols;
+    if (protocol_names.empty() && !eval_settings.protocol.empty()) {
+      protocol_names.push_back(eval_settings.protocol);
+    }
+    if (!protocol_names.empty()) {
+      options.protocols.clear();
+      for (const std::string& name : protocol_names) {
+        options.protocols.push_back(EvaluationProtocol::Parse(name));
+      }
+    }
+    if (!lpips_model->empty()) {
+      options.lpips_model = *lpips_model;
+    } else if (!eval_settings.lpips_model.empty()) {
+      const std::filesystem::path model = eval_settings.lpips_model;
+      options.lpips_model = model.is_absolute() ? model : settings->source.parent_path() / model;
+    }
 
-    constexpr double kCentimetres = 100.0;
-    nlohmann::json metrics;
-    metrics["version"] = "0.1.0";
-    metrics["dataset"] = dataset->root().string();
-    metrics["layout"] = LayoutName(dataset->layout());
-    metrics["trajectory"] = {{"estimated_poses", estimate.size()},
-                             {"ground_truth_poses", ground_truth.size()},
-                             {"associated_poses", ate.associated},
-                             {"max_time_difference_s", max_difference},
-                             {"alignment", "SE(3) Umeyama on positions, no scale"},
-                             {"ate_cm", ToJson(ate.translation, kCentimetres)}};
-    WriteFileAtomically(run / "metrics.json", metrics.dump(2) + "\n");
-
-    fmt::print("ATE (cm, {} of {} poses associated, SE(3)-aligned)\n", ate.associated,
-               estimate.size());
-    fmt::print("  rmse {:.4f}  mean {:.4f}  median {:.4f}  std {:.4f}  min {:.4f}  max {:.4f}\n",
-               ate.translation.rmse * kCentimetres, ate.translation.mean * kCentimetres,
-               ate.translation.median * kCentimetres, ate.translation.std * kCentimetres,
-               ate.translation.min * kCentimetres, ate.translation.max * kCentimetres);
-    fmt::print("wrote {}\n", (run / "metrics.json").string());
+    const RunEvaluation evaluation = EvaluateRun(run, *dataset, options);
+    const std::filesystem::path metrics_path = run.root() / "metrics.json";
+    WriteMetricsJson(metrics_path, evaluation.metrics);
+    PrintSummary(evaluation.metrics);
+    fmt::print("wrote {}\n", metrics_path.string());
     return 0;
   };
 }

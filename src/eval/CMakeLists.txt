@@ -1,6 +1,6 @@
 rgbds_library(rgbds_eval
-  SOURCES evaluation_protocol.cc run_folder.cc timing_summary.cc trajectory_metrics.cc
+  SOURCES evaluation_protocol.cc run_evaluation.cc run_folder.cc timing_summary.cc trajectory_metrics.cc
     trajectory_alignment.cc relative_pose_error.cc trajectory_evaluation.cc
     image_metrics.cc lpips.cc semantic_metrics.cc
-  PUBLIC_DEPS rgbds_core rgbds_io
-  PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_imgcodecs opencv_dnn)
+  PUBLIC_DEPS rgbds_core rgbds_io nlohmann_json::nlohmann_json
+  PRIVATE_DEPS opencv_imgcodecs opencv_dnn)

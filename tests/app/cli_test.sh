@@ -61,6 +61,10 @@ expect_error "bad config" "bad.yaml" "$binary" info --dataset "$data" --config "
 expect_error "unknown layout" "kitti" "$binary" info --dataset "$data" --layout kitti
 mkdir -p "$work/empty_run"
 expect_error "run without trajectory" "trajectory.txt" "$binary" eval --run "$work/empty_run" --dataset "$data"
+expect_error "bad protocol" "every-0" "$binary" eval --run "$run" --dataset "$data" --protocol every-0
+expect_error "bad alignment" "affine" "$binary" eval --run "$run" --dataset "$data" --alignment affine
+"$binary" eval --run "$run" --dataset "$data" --alignment sim3 >"$work/eval_sim3.txt" || fail "eval --alignment sim3 exited non-zero"
+grep -q '"alignment": "sim3"' "$run/metrics.json" || fail "eval: sim3 alignment not recorded"
 expect_error "synth with zero width" "width" "$binary" synth --out "$work/synth_bad" --width 0
 mkdir -p "$work/unrelated"
 echo "keep me" >"$work/unrelated/notes.txt"

@@ -51,6 +51,7 @@ add_subdirectory(src/core)
 add_subdirectory(src/io)
 add_subdirectory(src/synth)
 add_subdirectory(src/eval)
+add_subdirectory(src/gaussian)
 add_subdirectory(src/app)
 
 if(RGBDS_BUILD_TESTS)

@@ -1,0 +1,78 @@
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "rgbds/core/camera.h"
+#include "rgbds/core/pose.h"
+#include "rgbds/gaussian/float_image.h"
+#include "rgbds/gaussian/gaussian_model.h"
+
+namespace rgbds {
+
+// The view to render: intrinsics of the image (any pyramid level: pass camera.PyramidLevel(l))
+// and the world-to-camera pose. Distortion is ignored (render undistorted images).
+struct RenderView {
+  PinholeCamera camera;
+  Pose T_cam_world = Pose::Identity();
+};
+
+struct RasterizerOptions {
+  int tile_size = 16;                 // square screen tiles, pixels
+  float near = 0.01f;                 // Gaussians with z <= near are culled (metres)
+  float far = 100.0f;                 // and those with z >= far
+  std::array<float, 3> background{};  // RGB behind the Gaussians (added with weight T_final)
+  int threads = 0;                    // OpenMP threads (0 = OpenMP's default)
+
+  void Check() const;  // throws rgbds::Error for a value out of range
+};
+
+// Everything one forward pass produces, planar (see FloatImage).
+struct RenderOutput {
+  FloatImage rgb;       // [3, H, W] sum_i T_i a_i c_i + T_final * background
+  FloatImage depth;     // [1, H, W] expected depth sum_i T_i a_i z_i (not normalised)
+  FloatImage alpha;     // [1, H, W] accumulated alpha 1 - T_final (depth / alpha = mean depth)
+  FloatImage semantic;  // [3, H, W] sum_i T_i a_i s_i (no background)
+  std::vector<std::uint32_t> contributors;  // [H * W] Gaussians composited at each pixel
+};
+
+// dL/d(outputs) for the backward pass; an empty image means a zero gradient for that output.
+struct RenderOutputGradients {
+  FloatImage rgb, depth, alpha, semantic;
+};
+
+// dL/d(parameters), laid out exactly like GaussianModel's arrays (same names, same strides).
+struct GaussianGradients {
+  std::vector<float> position_x, position_y, position_z;
+  std::vector<float> log_radius;
+  std::vector<float> opacity_logit;
+  std::vector<float> sh_dc;
+  std::vector<float> sh_rest;
+  std::vector<float> semantic;
+
+  // Sizes every array like `model`'s and sets it to zero (no reallocation when large enough).
+  void ResetFor(const GaussianModel& model);
+};
+
+// Isotropic Gaussian splatting (the projection, compositing and gradient rules are in
+// cpu_rasterizer.h). One interface, several back-ends (CPU now, CUDA later).
+//
+// Forward() keeps in the rasterizer what Backward() needs (per-tile sorted lists, per-pixel final
+// transmittance), so Backward() must follow Forward() of the same model and view, and a
+// rasterizer object is used by one thread at a time. Working buffers are reused across calls.
+class Rasterizer {
+ public:
+  virtual ~Rasterizer() = default;
+  virtual void Forward(const GaussianModel& model, const RenderView& view,
+                       RenderOutput* output) = 0;
+  // Adds dL/d(parameters) of the last Forward() into `gradients` (sized by ResetFor()).
+  virtual void Backward(const GaussianModel& model, const RenderView& view,
+                        const RenderOutput& output, const RenderOutputGradients& output_gradients,
+                        GaussianGradients* gradients) = 0;
+};
+
+std::unique_ptr<Rasterizer> MakeCpuRasterizer(const RasterizerOptions& options = {});
+
+}  // namespace rgbds

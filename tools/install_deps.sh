@@ -15,6 +15,7 @@ packages=(
   libomp-dev
   libgtest-dev libgmock-dev
   libbenchmark-dev
+  libopenimageio-dev openimageio-tools
 )
 
 if [ "$(id -u)" -eq 0 ]; then

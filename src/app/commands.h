@@ -20,6 +20,7 @@ using Action = std::function<int()>;
 Action RegisterSynthCommand(CLI::App& app);
 Action RegisterEvalCommand(CLI::App& app);
 Action RegisterInfoCommand(CLI::App& app);
+Action RegisterRenderCommand(CLI::App& app);
 
 // Dataset selection shared by the commands that read a sequence: --dataset, --config, --layout.
 struct DatasetArguments {

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   std::map<const CLI::App*, rgbds::app::Action> actions;
   for (const auto& register_command :
        {rgbds::app::RegisterSynthCommand, rgbds::app::RegisterEvalCommand,
-        rgbds::app::RegisterInfoCommand}) {
+        rgbds::app::RegisterInfoCommand, rgbds::app::RegisterRenderCommand}) {
     rgbds::app::Action action = register_command(app);
     actions[app.get_subcommands({}).back()] = std::move(action);
   }

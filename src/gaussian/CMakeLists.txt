@@ -3,5 +3,12 @@
 rgbds_library(rgbds_gaussian
   SOURCES
     gaussian_model.cc
+    rasterizer_interface.cc cpu_rasterizer.cc rasterizer_forward_tiles.cc rasterizer_backward_tiles.cc
+    losses.cc image_pyramid.cc adam.cc
+    gaussian_ply.cc ply_header.cc render_images.cc
   PUBLIC_DEPS rgbds_core rgbds_io
   PRIVATE_DEPS OpenMP::OpenMP_CXX)
+# The rasterizer's compositing loops: without -fno-trapping-math GCC will not if-convert their
+# masked float compares and leaves them scalar. It changes no result (no FP-exception reliance).
+set_source_files_properties(rasterizer_forward_tiles.cc rasterizer_backward_tiles.cc
+                            PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

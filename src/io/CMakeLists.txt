@@ -2,6 +2,7 @@ rgbds_library(rgbds_io
   SOURCES
     association.cc
     dataset.cc
+    exr_io.cc
     file_sequence_dataset.cc
     image_io.cc
     numbered_files.cc
@@ -15,4 +16,5 @@ rgbds_library(rgbds_io
     trajectory_io.cc
     tum_reader.cc
   PUBLIC_DEPS rgbds_core opencv_core
-  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog)
+  PRIVATE_DEPS opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
+    OpenImageIO::OpenImageIO)

@@ -53,6 +53,33 @@ grep -Eq '"rmse": [0-9.e-]+' "$run/metrics.json" || fail "eval: no rmse"
 rmse=$(grep -A8 '"ate_cm"' "$run/metrics.json" | grep '"rmse"' | sed 's/.*: \([0-9.e-]*\).*/\1/')
 awk -v value="$rmse" 'BEGIN { exit !(value < 1e-6) }' || fail "eval: ATE of ground truth vs itself is $rmse cm"
 
+# render: a hand-written ascii 3DGS PLY (a red Gaussian 2 m ahead of the first camera of the
+# synthetic sequence) rendered at two poses of its trajectory.
+first_pose=$(grep -v '^#' "$data/groundtruth.txt" | head -n 1)
+read -r _ tx ty tz qx qy qz qw <<<"$first_pose"
+centre=$(awk -v tx="$tx" -v ty="$ty" -v tz="$tz" -v qx="$qx" -v qy="$qy" -v qz="$qz" -v qw="$qw" 'BEGIN {
+  # third column of the rotation matrix (the camera z axis in the world), times 2 m
+  zx = 2 * (qx * qz + qw * qy); zy = 2 * (qy * qz - qw * qx); zz = 1 - 2 * (qx * qx + qy * qy);
+  printf "%.6f %.6f %.6f", tx + 2 * zx, ty + 2 * zy, tz + 2 * zz }')
+{
+  printf 'ply\nformat ascii 1.0\nelement vertex 1\n'
+  for p in x y z f_dc_0 f_dc_1 f_dc_2 opacity scale_0 scale_1 scale_2; do printf 'property float %s\n' "$p"; done
+  printf 'end_header\n%s 1.7 -1.7 -1.7 4.0 -2.3 -2.3 -2.3\n' "$centre"
+} >"$work/one.ply"
+"$binary" render --map "$work/one.ply" --poses "$data/groundtruth.txt" --config "$data/settings.yaml" \
+  --out "$work/render" --every 6 >/dev/null 2>&1 || fail "render exited non-zero"
+for file in rgb_0.png depth_0.png depth_0.exr semantic_0.png rgb_6.png; do
+  [ -f "$work/render/$file" ] || fail "render did not write $file"
+done
+# The Gaussian sits on the optical axis 2 m ahead: the centre pixel's normalised depth is 2 m and
+# a corner, far outside its 3-sigma extent, is empty.
+centre_depth=$(oiiotool "$work/render/depth_0.exr" --cut 1x1+80+60 --printstats 2>/dev/null | awk '/Stats Avg/ { print $3 }')
+corner_depth=$(oiiotool "$work/render/depth_0.exr" --cut 1x1+3+3 --printstats 2>/dev/null | awk '/Stats Avg/ { print $3 }')
+awk -v d="$centre_depth" 'BEGIN { exit !(d > 1.999 && d < 2.001) }' || fail "render: centre depth is '$centre_depth', expected 2 m"
+awk -v d="$corner_depth" 'BEGIN { exit !(d == 0) }' || fail "render: corner depth is '$corner_depth', expected 0"
+expect_error "render a missing map" "nothing.ply" "$binary" render --map "$work/nothing.ply" \
+  --poses "$data/groundtruth.txt" --config "$data/settings.yaml" --out "$work/render2"
+
 # Bad input: one clear line and a non-zero exit, nothing written over.
 expect_error "missing dataset" "does-not-exist" "$binary" info --dataset "$work/does-not-exist"
 expect_error "missing config" "missing.yaml" "$binary" info --dataset "$data" --config "$work/missing.yaml"

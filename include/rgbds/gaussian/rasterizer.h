@@ -1,6 +1,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -56,6 +57,26 @@ struct GaussianGradients {
   void ResetFor(const GaussianModel& model);
 };
 
+// Figures of the last Forward() / Backward() (for benchmarks and logs; zero where a back-end
+// does not count them).
+struct RasterizerStats {
+  std::size_t gaussians = 0;          // in the model
+  std::size_t visible_gaussians = 0;  // in front of the camera, opaque enough, on screen
+  std::size_t tile_pairs = 0;         // (Gaussian, tile) entries of the per-tile lists
+  // (Gaussian, pixel) evaluations of the compositing loop (every pixel of every tile row the
+  // Gaussian's extent touches: the lanes the vector loop computes) and those that composited.
+  std::uint64_t forward_pixel_evaluations = 0;
+  std::uint64_t forward_contributions = 0;
+  std::uint64_t backward_pixel_evaluations = 0;
+  // Working memory held beyond the parameters and the images, in bytes: what Forward() keeps for
+  // Backward() (projected Gaussians, sort keys, tile lists) and what Backward() adds (gradient
+  // accumulators), each the allocated capacity.
+  std::size_t forward_working_bytes = 0;
+  std::size_t backward_working_bytes = 0;
+  std::size_t per_pixel_working_bytes = 0;  // final transmittance, last contributor
+  int threads = 0;                          // OpenMP threads used
+};
+
 // Isotropic Gaussian splatting (the projection, compositing and gradient rules are in
 // cpu_rasterizer.h). One interface, several back-ends (CPU now, CUDA later).
 //
@@ -71,6 +92,7 @@ class Rasterizer {
   virtual void Backward(const GaussianModel& model, const RenderView& view,
                         const RenderOutput& output, const RenderOutputGradients& output_gradients,
                         GaussianGradients* gradients) = 0;
+  virtual RasterizerStats stats() const { return {}; }
 };
 
 std::unique_ptr<Rasterizer> MakeCpuRasterizer(const RasterizerOptions& options = {});

@@ -1,0 +1,7 @@
+# Google Benchmark programs (figures, not tests).
+add_executable(rgbds_rasterizer_benchmark rasterizer_benchmark.cc)
+target_link_libraries(rgbds_rasterizer_benchmark PRIVATE rgbds_gaussian rgbds_synth rgbds_io
+                      benchmark::benchmark OpenMP::OpenMP_CXX)
+# The benchmark reads the CPU back-end's private header for its stats.
+target_include_directories(rgbds_rasterizer_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/gaussian)
+rgbds_target_defaults(rgbds_rasterizer_benchmark)

@@ -1,0 +1,126 @@
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "commands.h"
+#include "rgbds/core/error.h"
+#include "rgbds/core/settings.h"
+#include "rgbds/gaussian/gaussian_ply.h"
+#include "rgbds/gaussian/rasterizer.h"
+#include "rgbds/gaussian/render_images.h"
+#include "rgbds/io/trajectory_io.h"
+
+namespace rgbds::app {
+namespace {
+
+struct RenderArguments {
+  std::string map_path;
+  std::string poses_path;
+  std::string config_path;
+  std::string out_dir;
+  int pyramid_level = 0;
+  int every = 1;
+  int threads = 0;
+};
+
+// --map is a PLY file or a folder holding gaussians.ply (a run folder's map/).
+std::filesystem::path ResolveMapFile(const std::filesystem::path& map) {
+  if (!std::filesystem::is_directory(map)) return map;
+  const std::filesystem::path file = map / "gaussians.ply";
+  RGBDS_CHECK(std::filesystem::exists(file),
+              "map folder {} holds no gaussians.ply (expected a 3DGS PLY file or a folder with "
+              "one)",
+              map.string());
+  return file;
+}
+
+PinholeCamera RenderCamera(const Settings& settings, int pyramid_level) {
+  RGBDS_CHECK(settings.has_camera,
+              "{}: render needs a settings file with camera intrinsics (Camera1.fx/fy/cx/cy, "
+              "Camera.width/height)",
+              settings.source.string());
+  const PinholeCamera camera = settings.camera.EffectiveCamera();
+  return pyramid_level == 0 ? camera : camera.PyramidLevel(pyramid_level);
+}
+
+int RunRender(const RenderArguments& arguments) {
+  // Everything is read and checked before the output folder is created, so that a bad argument
+  // leaves nothing behind.
+  const Settings settings = LoadSettings(arguments.config_path);
+  RenderView view;
+  view.camera = RenderCamera(settings, arguments.pyramid_level);
+  const Trajectory trajectory = ReadTumTrajectory(arguments.poses_path);
+  RGBDS_CHECK(!trajectory.empty(), "trajectory {} holds no poses, expected at least one",
+              arguments.poses_path);
+  const std::filesystem::path map_file = ResolveMapFile(arguments.map_path);
+  const GaussianModel model = ReadGaussianPly(map_file);
+
+  const std::filesystem::path out_dir = arguments.out_dir;
+  std::error_code error;
+  std::filesystem::create_directories(out_dir, error);
+  RGBDS_CHECK(!error && std::filesystem::is_directory(out_dir),
+              "cannot create output folder {} ({})", out_dir.string(),
+              error ? error.message() : "a file of that name exists");
+
+  RasterizerOptions rasterizer_options;
+  rasterizer_options.threads = arguments.threads;
+  const std::unique_ptr<Rasterizer> rasterizer = MakeCpuRasterizer(rasterizer_options);
+  RenderOutput output;
+  const std::size_t every = static_cast<std::size_t>(arguments.every);
+  const std::size_t frames = (trajectory.size() + every - 1) / every;
+  std::size_t rendered = 0;
+  for (std::size_t pose_index = 0; pose_index < trajectory.size(); pose_index += every) {
+    view.T_cam_world = trajectory[pose_index].T_world_cam.inverse();
+    rasterizer->Forward(model, view, &output);
+    WriteRenderedFrame(out_dir, pose_index, output, settings.rgbd.depth_map_factor);
+    ++rendered;
+    fmt::print(stderr, "\rrender: frame {}/{}", rendered, frames);
+  }
+  fmt::print(stderr, "\n");
+  fmt::print("render: wrote {} frame{} of {}x{} ({} Gaussians from {}) to {}\n", rendered,
+             rendered == 1 ? "" : "s", view.camera.width(), view.camera.height(), model.size(),
+             map_file.string(), out_dir.string());
+  return 0;
+}
+
+}  // namespace
+
+Action RegisterRenderCommand(CLI::App& app) {
+  CLI::App* command = app.add_subcommand(
+      "render",
+      "Render a Gaussian map at the poses of a trajectory: rgb_N.png, depth_N.png (16-bit, "
+      "RGBD.DepthMapFactor per metre), depth_N.exr (float metres) and semantic_N.png, N the pose "
+      "index. Depth is the alpha-normalised expected depth where the accumulated alpha exceeds "
+      "0.5, else 0");
+  auto arguments = std::make_shared<RenderArguments>();
+  command->add_option("--map", arguments->map_path, "3DGS PLY map, or a folder with gaussians.ply")
+      ->required();
+  command
+      ->add_option("--poses", arguments->poses_path,
+                   "TUM trajectory (timestamp tx ty tz qx qy qz qw, camera-to-world)")
+      ->required();
+  command->add_option("--config", arguments->config_path, "Settings file with the camera")
+      ->required();
+  command
+      ->add_option("--out", arguments->out_dir,
+                   "Output folder (created if missing; files of the same names are replaced)")
+      ->required();
+  command
+      ->add_option("--level", arguments->pyramid_level,
+                   "Pyramid level: 0 = the settings' camera, each level halves the image")
+      ->check(CLI::Range(0, 10))
+      ->capture_default_str();
+  command->add_option("--every", arguments->every, "Render every N-th pose")
+      ->check(CLI::Range(1, std::numeric_limits<int>::max()))
+      ->capture_default_str();
+  command->add_option("--threads", arguments->threads, "Rasterizer threads (0 = all cores)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()))
+      ->capture_default_str();
+  return [arguments]() { return RunRender(*arguments); };
+}
+
+}  // namespace rgbds::app

@@ -1,0 +1,245 @@
+#include "rgbds/gaussian/adam.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "rgbds/core/error.h"
+
+namespace rgbds {
+namespace {
+
+constexpr const char* kSlotNames[] = {"position_x",    "position_y", "position_z", "log_radius",
+                                      "opacity_logit", "sh_dc",      "sh_rest",    "semantic"};
+
+std::vector<float>& ModelArray(GaussianModel& model, int slot) {
+  switch (slot) {
+    case 0:
+      return model.position_x;
+    case 1:
+      return model.position_y;
+    case 2:
+      return model.position_z;
+    case 3:
+      return model.log_radius;
+    case 4:
+      return model.opacity_logit;
+    case 5:
+      return model.sh_dc;
+    case 6:
+      return model.sh_rest;
+    default:
+      return model.semantic;
+  }
+}
+
+const std::vector<float>& GradientArray(const GaussianGradients& gradients, int slot) {
+  switch (slot) {
+    case 0:
+      return gradients.position_x;
+    case 1:
+      return gradients.position_y;
+    case 2:
+      return gradients.position_z;
+    case 3:
+      return gradients.log_radius;
+    case 4:
+      return gradients.opacity_logit;
+    case 5:
+      return gradients.sh_dc;
+    case 6:
+      return gradients.sh_rest;
+    default:
+      return gradients.semantic;
+  }
+}
+
+// First slot of each group (position has three, x y z).
+constexpr int kFirstSlot[kAdamGroupCount] = {0, 3, 4, 5, 6, 7};
+
+void CompactRows(std::vector<float>& values, const std::vector<bool>& keep, std::size_t stride) {
+  std::size_t write = 0;
+  for (std::size_t i = 0; i < keep.size(); ++i) {
+    if (!keep[i]) continue;
+    if (write != i) {
+      std::copy_n(values.begin() + i * stride, stride, values.begin() + write * stride);
+    }
+    ++write;
+  }
+  values.resize(write * stride);
+}
+
+}  // namespace
+
+double ExponentialLrSchedule::operator()(long long step) const {
+  const double t = std::clamp(static_cast<double>(step) / max_steps, 0.0, 1.0);
+  // Interpolating the logarithms keeps the endpoints exact and every rate positive.
+  return std::exp((1.0 - t) * std::log(lr_init) + t * std::log(lr_final));
+}
+
+void ExponentialLrSchedule::Check() const {
+  RGBDS_CHECK(std::isfinite(lr_init) && lr_init > 0.0,
+              "ExponentialLrSchedule.lr_init is {}, expected a finite rate > 0", lr_init);
+  RGBDS_CHECK(std::isfinite(lr_final) && lr_final > 0.0,
+              "ExponentialLrSchedule.lr_final is {}, expected a finite rate > 0", lr_final);
+  RGBDS_CHECK(max_steps > 0, "ExponentialLrSchedule.max_steps is {}, expected > 0", max_steps);
+}
+
+void AdamOptions::Check() const {
+  position.Check();
+  RGBDS_CHECK(std::isfinite(scene_extent) && scene_extent > 0.0,
+              "AdamOptions.scene_extent is {}, expected a finite extent > 0 (metres)",
+              scene_extent);
+  const std::pair<const char*, double> rates[] = {{"log_radius_lr", log_radius_lr},
+                                                  {"opacity_lr", opacity_lr},
+                                                  {"sh_dc_lr", sh_dc_lr},
+                                                  {"sh_rest_lr", sh_rest_lr},
+                                                  {"semantic_lr", semantic_lr}};
+  for (const auto& [name, rate] : rates) {
+    RGBDS_CHECK(std::isfinite(rate) && rate >= 0.0,
+                "AdamOptions.{} is {}, expected a finite rate >= 0 (0 freezes the group)", name,
+                rate);
+  }
+  RGBDS_CHECK(beta1 >= 0.0 && beta1 < 1.0, "AdamOptions.beta1 is {}, expected [0, 1)", beta1);
+  RGBDS_CHECK(beta2 >= 0.0 && beta2 < 1.0, "AdamOptions.beta2 is {}, expected [0, 1)", beta2);
+  RGBDS_CHECK(std::isfinite(epsilon) && epsilon > 0.0,
+              "AdamOptions.epsilon is {}, expected a finite value > 0", epsilon);
+  RGBDS_CHECK(threads >= 0, "AdamOptions.threads is {}, expected 0 (OpenMP's default) or more",
+              threads);
+}
+
+AdamOptimizer::AdamOptimizer(const AdamOptions& options, const GaussianModel& model)
+    : options_(options), size_(model.size()) {
+  options_.Check();
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  const AdamGroup groups[kSlotCount] = {
+      AdamGroup::kPosition, AdamGroup::kPosition, AdamGroup::kPosition, AdamGroup::kLogRadius,
+      AdamGroup::kOpacity,  AdamGroup::kShDc,     AdamGroup::kShRest,   AdamGroup::kSemantic};
+  const std::size_t strides[kSlotCount] = {1, 1, 1, 1, 1, 3, 3 * rest, 3};
+  for (int s = 0; s < kSlotCount; ++s) {
+    slots_[s].group = groups[s];
+    slots_[s].stride = strides[s];
+    slots_[s].first.assign(size_ * strides[s], 0.0f);
+    slots_[s].second.assign(size_ * strides[s], 0.0f);
+  }
+}
+
+double AdamOptimizer::LearningRate(AdamGroup group) const {
+  switch (group) {
+    case AdamGroup::kPosition:
+      return options_.scene_extent * options_.position(step_);
+    case AdamGroup::kLogRadius:
+      return options_.log_radius_lr;
+    case AdamGroup::kOpacity:
+      return options_.opacity_lr;
+    case AdamGroup::kShDc:
+      return options_.sh_dc_lr;
+    case AdamGroup::kShRest:
+      return options_.sh_rest_lr;
+    case AdamGroup::kSemantic:
+      return options_.semantic_lr;
+  }
+  return 0.0;
+}
+
+void AdamOptimizer::Step(GaussianModel* model, const GaussianGradients& gradients) {
+  RGBDS_CHECK(model->size() == size_,
+              "Adam holds moments for {} Gaussians, the model has {} (call Append/Compact with "
+              "the model's)",
+              size_, model->size());
+  for (int s = 0; s < kSlotCount; ++s) {
+    const std::size_t expected = size_ * slots_[s].stride;
+    RGBDS_CHECK(ModelArray(*model, s).size() == expected,
+                "Adam: model array {} has {} values, expected {}", kSlotNames[s],
+                ModelArray(*model, s).size(), expected);
+    const std::size_t gradient_size = GradientArray(gradients, s).size();
+    RGBDS_CHECK(gradient_size == expected || gradient_size == 0,
+                "Adam: gradient array {} has {} values, expected {} (or 0 to skip the group)",
+                kSlotNames[s], gradient_size, expected);
+  }
+
+  // Rates use the step count before this step (the first step gets position(0) = lr_init).
+  double rates[kAdamGroupCount];
+  for (int g = 0; g < kAdamGroupCount; ++g) rates[g] = LearningRate(static_cast<AdamGroup>(g));
+  ++step_;
+  const double t = static_cast<double>(step_);
+  const double bias_correction1 = 1.0 - std::pow(options_.beta1, t);
+  const double bias_correction2 = 1.0 - std::pow(options_.beta2, t);
+  // 1 - beta in double then rounded (not 1 - float(beta)), so that the first bias-corrected
+  // step is lr sign(g) to float precision.
+  const float beta1 = static_cast<float>(options_.beta1);
+  const float beta2 = static_cast<float>(options_.beta2);
+  const float one_minus_beta1 = static_cast<float>(1.0 - options_.beta1);
+  const float one_minus_beta2 = static_cast<float>(1.0 - options_.beta2);
+  const float inv_sqrt_bias_correction2 = static_cast<float>(1.0 / std::sqrt(bias_correction2));
+  const float epsilon = static_cast<float>(options_.epsilon);
+  const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+
+  for (int s = 0; s < kSlotCount; ++s) {
+    const std::vector<float>& gradient_array = GradientArray(gradients, s);
+    if (gradient_array.empty()) continue;
+    Slot& slot = slots_[s];
+    const float step_size =
+        static_cast<float>(rates[static_cast<int>(slot.group)] / bias_correction1);
+    const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(gradient_array.size());
+    float* __restrict parameter = ModelArray(*model, s).data();
+    float* __restrict first = slot.first.data();
+    float* __restrict second = slot.second.data();
+    const float* __restrict gradient = gradient_array.data();
+    // Below a few thousand values the thread start costs more than the update.
+#pragma omp parallel for simd num_threads(team) schedule(static) if (count > 16384)
+    for (std::ptrdiff_t i = 0; i < count; ++i) {
+      const float g = gradient[i];
+      first[i] = beta1 * first[i] + one_minus_beta1 * g;
+      second[i] = beta2 * second[i] + one_minus_beta2 * g * g;
+      parameter[i] -=
+          step_size * first[i] / (std::sqrt(second[i]) * inv_sqrt_bias_correction2 + epsilon);
+    }
+  }
+}
+
+void AdamOptimizer::Append(std::size_t count) {
+  size_ += count;
+  for (Slot& slot : slots_) {
+    slot.first.resize(size_ * slot.stride, 0.0f);
+    slot.second.resize(size_ * slot.stride, 0.0f);
+  }
+}
+
+void AdamOptimizer::Compact(const std::vector<bool>& keep) {
+  RGBDS_CHECK(keep.size() == size_, "Adam keep mask has {} entries, expected one per Gaussian ({})",
+              keep.size(), size_);
+  for (Slot& slot : slots_) {
+    if (slot.stride == 0) continue;
+    CompactRows(slot.first, keep, slot.stride);
+    CompactRows(slot.second, keep, slot.stride);
+  }
+  size_ = static_cast<std::size_t>(std::count(keep.begin(), keep.end(), true));
+}
+
+void AdamOptimizer::ZeroMoments(AdamGroup group) {
+  for (Slot& slot : slots_) {
+    if (slot.group != group) continue;
+    std::fill(slot.first.begin(), slot.first.end(), 0.0f);
+    std::fill(slot.second.begin(), slot.second.end(), 0.0f);
+  }
+}
+
+const AdamOptimizer::Slot& AdamOptimizer::SlotOf(AdamGroup group, int array) const {
+  const int max_array = group == AdamGroup::kPosition ? 2 : 0;
+  RGBDS_CHECK(array >= 0 && array <= max_array,
+              "Adam moment array {} requested, the group has arrays 0 to {}", array, max_array);
+  return slots_[kFirstSlot[static_cast<int>(group)] + array];
+}
+
+const std::vector<float>& AdamOptimizer::first_moment(AdamGroup group, int array) const {
+  return SlotOf(group, array).first;
+}
+
+const std::vector<float>& AdamOptimizer::second_moment(AdamGroup group, int array) const {
+  return SlotOf(group, array).second;
+}
+
+}  // namespace rgbds

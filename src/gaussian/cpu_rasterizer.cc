@@ -1,0 +1,539 @@
+#include "cpu_rasterizer.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "rasterizer_math.h"
+#include "rgbds/core/error.h"
+
+namespace rgbds {
+namespace {
+
+using raster::PixelRect;
+using raster::ProjectedGaussian;
+
+constexpr std::uint32_t kCulledKey = std::numeric_limits<std::uint32_t>::max();
+// Radix sort of the 32-bit depth keys in three passes of 11 bits.
+constexpr int kRadixBits = 11;
+constexpr int kRadixBuckets = 1 << kRadixBits;
+
+// The view in double: rotation (row-major), translation, intrinsics, camera centre in the world.
+struct ViewParameters {
+  double rotation[9];
+  double translation[3];
+  double centre[3];
+  double fx, fy, cx, cy;
+  double near, far;
+};
+
+ViewParameters MakeViewParameters(const RenderView& view, const RasterizerOptions& options) {
+  ViewParameters p;
+  const Eigen::Matrix3d rotation = view.T_cam_world.rotation();
+  const Eigen::Vector3d translation = view.T_cam_world.translation();
+  const Eigen::Vector3d centre = -rotation.transpose() * translation;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) p.rotation[3 * r + c] = rotation(r, c);
+    p.translation[r] = translation[r];
+    p.centre[r] = centre[r];
+  }
+  p.fx = view.camera.fx();
+  p.fy = view.camera.fy();
+  p.cx = view.camera.cx();
+  p.cy = view.camera.cy();
+  p.near = options.near;
+  p.far = options.far;
+  return p;
+}
+
+void ToCamera(const ViewParameters& view, double x, double y, double z, double p_cam[3]) {
+  for (int r = 0; r < 3; ++r) {
+    p_cam[r] = view.rotation[3 * r] * x + view.rotation[3 * r + 1] * y +
+               view.rotation[3 * r + 2] * z + view.translation[r];
+  }
+}
+
+// The pixel rectangle of a stored record (false for an empty record); the forward binning, the
+// tile loops and the backward slot layout all use this one function.
+bool RecordRect(const ProjectedGaussian& g, const raster::TileGrid& grid, PixelRect* rect) {
+  return raster::ScreenExtent(g.mean_u, g.mean_v, g.a, g.b, g.log_opacity, grid.width, grid.height,
+                              rect);
+}
+
+ProjectedGaussian EmptyRecord(std::uint32_t index) {
+  ProjectedGaussian g{};
+  g.mean_u = g.mean_v = -1e30f;  // off every image: ScreenExtent() rejects it
+  g.a = g.b = -0.5f;
+  g.model_index = index;
+  g.row_min = 1;
+  g.row_max = 0;
+  return g;
+}
+
+// [begin, end) of chunk c of n items in `chunks` equal parts.
+std::size_t ChunkBegin(std::size_t n, int chunks, int c) {
+  return n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
+}
+
+void CheckModel(const GaussianModel& model) {
+  const std::size_t n = model.size();
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  RGBDS_CHECK(model.position_x.size() == n && model.position_y.size() == n &&
+                  model.position_z.size() == n && model.opacity_logit.size() == n &&
+                  model.sh_dc.size() == 3 * n && model.sh_rest.size() == 3 * rest * n &&
+                  model.semantic.size() == 3 * n,
+              "Gaussian model arrays are inconsistent with its size {} (sh degree {})", n,
+              model.sh_degree());
+  RGBDS_CHECK(n < (std::size_t{1} << 31), "{} Gaussians exceed the rasterizer's 2^31 limit", n);
+}
+
+void CheckGradientImage(const FloatImage& image, int channels, const char* name, int width,
+                        int height) {
+  if (image.empty()) return;
+  RGBDS_CHECK(image.width == width && image.height == height && image.channels == channels,
+              "{} gradient image is {}x{}x{}, expected {}x{}x{} (or empty for zero)", name,
+              image.width, image.height, image.channels, width, height, channels);
+}
+
+}  // namespace
+
+CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(options) {
+  options_.Check();
+  threads_ = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  workspaces_.resize(static_cast<std::size_t>(threads_));
+  for (auto& workspace : workspaces_) workspace.Resize(options_.tile_size);
+  histogram_.resize(static_cast<std::size_t>(kRadixBuckets));
+}
+
+// Depth keys of all N Gaussians (culled ones last), radix-sorted with their indices: stable, so
+// equal depths keep index order. A conservative 3-sigma on-screen test culls most off-screen
+// Gaussians here; the exact extent is applied when the records are built.
+void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& view) {
+  const std::size_t n = model.size();
+  if (scratch_.size() < 4 * n) scratch_.resize(4 * n);
+  std::uint32_t* keys = scratch_.data();  // [N]
+  std::uint32_t* values = keys + n;       // [N]
+  std::uint32_t* keys_out = values + n;   // [N]
+  std::uint32_t* values_out = keys_out + n;
+  const ViewParameters vp = MakeViewParameters(view, options_);
+  // o >= 1/255 <=> logit >= ln(1 / 254).
+  const float min_logit = -5.537334267018537f;
+  const double width = grid_.width, height = grid_.height;
+  std::size_t visible = 0;
+
+#pragma omp parallel for schedule(static) num_threads(threads_) reduction(+ : visible)
+  for (std::size_t i = 0; i < n; ++i) {
+    double p[3];
+    ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
+    std::uint32_t key = kCulledKey;
+    if (p[2] > vp.near && p[2] < vp.far && model.opacity_logit[i] >= min_logit) {
+      const double inv_z = 1.0 / p[2];
+      const double u = vp.fx * p[0] * inv_z + vp.cx, v = vp.fy * p[1] * inv_z + vp.cy;
+      const double extent = 3.01 * std::exp(static_cast<double>(model.log_radius[i])) * inv_z;
+      const double ex = vp.fx * extent + 1.0, ey = vp.fy * extent + 1.0;
+      if (u + ex >= 0.0 && u - ex <= width - 1.0 && v + ey >= 0.0 && v - ey <= height - 1.0) {
+        const float z = static_cast<float>(p[2]);
+        std::memcpy(&key, &z, sizeof(key));  // positive floats order like their bits
+        ++visible;
+      }
+    }
+    keys[i] = key;
+    values[i] = static_cast<std::uint32_t>(i);
+  }
+  visible_ = visible;
+
+  // LSD radix sort; only the visible prefix matters, but culled keys must move to the end, so
+  // all N keys take part. Three passes leave the result in the `_out` arrays.
+  for (int pass = 0; pass < 3; ++pass) {
+    const int shift = pass * kRadixBits;
+    std::fill(histogram_.begin(), histogram_.end(), 0u);
+    for (std::size_t i = 0; i < n; ++i) ++histogram_[(keys[i] >> shift) & (kRadixBuckets - 1)];
+    std::uint32_t sum = 0;
+    for (auto& bucket : histogram_) {
+      const std::uint32_t count = bucket;
+      bucket = sum;
+      sum += count;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::uint32_t slot = histogram_[(keys[i] >> shift) & (kRadixBuckets - 1)]++;
+      keys_out[slot] = keys[i];
+      values_out[slot] = values[i];
+    }
+    std::swap(keys, keys_out);
+    std::swap(values, values_out);
+  }
+  // After an odd number of swaps the sorted values sit in the second half; move them to the
+  // front of scratch_ so ProjectVisible() reads scratch_[0, M).
+  std::memmove(scratch_.data(), values, visible_ * sizeof(std::uint32_t));
+}
+
+// Builds the depth-ordered records from the sorted indices in scratch_[0, M) and counts each
+// chunk's tile entries.
+void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView& view) {
+  const std::size_t m = visible_;
+  projected_.resize(m);
+  const ViewParameters vp = MakeViewParameters(view, options_);
+  const int degree = model.sh_degree();
+  const int coefficients = model.sh_coefficients();
+  const std::size_t tiles = static_cast<std::size_t>(grid_.tile_count());
+  chunk_cursor_.assign(static_cast<std::size_t>(threads_) * tiles, 0u);
+  const std::uint32_t* order = scratch_.data();
+  const int ts = grid_.tile_size;
+
+#pragma omp parallel num_threads(threads_)
+  {
+    const int chunk = omp_get_thread_num();
+    std::uint32_t* counts = chunk_cursor_.data() + static_cast<std::size_t>(chunk) * tiles;
+    const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
+    for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
+      const std::uint32_t i = order[j];
+      double p[3];
+      ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
+      raster::ScreenGaussian<double> sg;
+      if (!raster::ProjectGaussian<double>(p, std::exp(static_cast<double>(model.log_radius[i])),
+                                           model.opacity_logit[i], vp.fx, vp.fy, vp.cx, vp.cy,
+                                           vp.near, vp.far, &sg)) {
+        projected_[j] = EmptyRecord(i);
+        continue;
+      }
+      ProjectedGaussian& g = projected_[j];
+      g.mean_u = static_cast<float>(sg.mean_u);
+      g.mean_v = static_cast<float>(sg.mean_v);
+      g.a = static_cast<float>(sg.a);
+      g.b = static_cast<float>(sg.b);
+      g.log_opacity = static_cast<float>(sg.log_opacity);
+      g.depth = static_cast<float>(sg.depth);
+      g.model_index = i;
+      double dir[3] = {model.position_x[i] - vp.centre[0], model.position_y[i] - vp.centre[1],
+                       model.position_z[i] - vp.centre[2]};
+      const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+      for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
+      double basis[16];
+      raster::ShBasis<double>(degree, dir, basis);
+      const float* sh_rest =
+          model.sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
+      for (int c = 0; c < 3; ++c) {
+        const double value = raster::ShColourChannel<double, float>(
+            coefficients, basis, model.sh_dc.data() + 3 * static_cast<std::size_t>(i), sh_rest, c);
+        g.colour[c] = static_cast<float>(value > 0.0 ? value : 0.0);
+      }
+      PixelRect rect;
+      if (!RecordRect(g, grid_, &rect)) {
+        g.row_min = 1;
+        g.row_max = 0;
+        continue;
+      }
+      g.row_min = static_cast<std::uint16_t>(rect.y0);
+      g.row_max = static_cast<std::uint16_t>(rect.y1);
+      for (int ty = rect.y0 / ts; ty <= rect.y1 / ts; ++ty) {
+        for (int tx = rect.x0 / ts; tx <= rect.x1 / ts; ++tx) ++counts[ty * grid_.tiles_x + tx];
+      }
+    }
+  }
+}
+
+// Per-tile lists in depth order: tile t holds chunk 0's entries, then chunk 1's, ..., each in
+// ascending record index, i.e. ascending depth.
+void CpuRasterizer::BinTiles() {
+  const std::size_t tiles = static_cast<std::size_t>(grid_.tile_count());
+  tile_begin_.resize(tiles + 1);
+  std::uint32_t offset = 0;
+  for (std::size_t t = 0; t < tiles; ++t) {
+    tile_begin_[t] = offset;
+    for (int c = 0; c < threads_; ++c) {
+      std::uint32_t& cursor = chunk_cursor_[static_cast<std::size_t>(c) * tiles + t];
+      const std::uint32_t count = cursor;
+      cursor = offset;
+      offset += count;
+    }
+  }
+  tile_begin_[tiles] = offset;
+  pairs_ = offset;
+  if (scratch_.size() < pairs_) scratch_.resize(pairs_);
+  std::uint32_t* entries = scratch_.data();
+  const std::size_t m = visible_;
+  const int ts = grid_.tile_size;
+
+#pragma omp parallel num_threads(threads_)
+  {
+    const int chunk = omp_get_thread_num();
+    std::uint32_t* cursor = chunk_cursor_.data() + static_cast<std::size_t>(chunk) * tiles;
+    const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
+    for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
+      PixelRect rect;
+      if (!RecordRect(projected_[j], grid_, &rect)) continue;
+      for (int ty = rect.y0 / ts; ty <= rect.y1 / ts; ++ty) {
+        for (int tx = rect.x0 / ts; tx <= rect.x1 / ts; ++tx) {
+          entries[cursor[ty * grid_.tiles_x + tx]++] = static_cast<std::uint32_t>(j);
+        }
+      }
+    }
+  }
+}
+
+void CpuRasterizer::Forward(const GaussianModel& model, const RenderView& view,
+                            RenderOutput* output) {
+  RGBDS_CHECK(output != nullptr, "Rasterizer::Forward: output is null");
+  view.camera.Check("rasterizer view");
+  CheckModel(model);
+  const int width = view.camera.width(), height = view.camera.height();
+  RGBDS_CHECK(height <= 65535, "rasterizer image height is {}, expected at most 65535", height);
+  grid_.width = width;
+  grid_.height = height;
+  grid_.tile_size = options_.tile_size;
+  grid_.tiles_x = (width + options_.tile_size - 1) / options_.tile_size;
+  grid_.tiles_y = (height + options_.tile_size - 1) / options_.tile_size;
+
+  SortByDepth(model, view);
+  ProjectVisible(model, view);
+  BinTiles();
+
+  output->rgb.Reset(width, height, 3);
+  output->depth.Reset(width, height, 1);
+  output->alpha.Reset(width, height, 1);
+  output->semantic.Reset(width, height, 3);
+  output->contributors.assign(static_cast<std::size_t>(width) * height, 0u);
+  final_transmittance_.resize(static_cast<std::size_t>(width) * height);
+  last_end_.resize(static_cast<std::size_t>(width) * height);
+
+  raster::FrameView frame;
+  frame.grid = grid_;
+  frame.gaussians = projected_.data();
+  frame.tile_begin = tile_begin_.data();
+  frame.tile_entries = scratch_.data();
+  frame.semantic = model.semantic.data();
+  for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
+  raster::ForwardTargets targets;
+  for (int c = 0; c < 3; ++c) {
+    targets.rgb[c] = output->rgb.plane(c);
+    targets.semantic[c] = output->semantic.plane(c);
+  }
+  targets.depth = output->depth.plane(0);
+  targets.alpha = output->alpha.plane(0);
+  targets.contributors = output->contributors.data();
+  targets.final_transmittance = final_transmittance_.data();
+  targets.last_end = last_end_.data();
+
+  std::uint64_t evaluations = 0, contributions = 0;
+  const int tiles = grid_.tile_count();
+#pragma omp parallel num_threads(threads_) reduction(+ : evaluations, contributions)
+  {
+    raster::TileWorkspace& workspace = workspaces_[static_cast<std::size_t>(omp_get_thread_num())];
+    raster::TileCounters counters;
+#pragma omp for schedule(dynamic, 1)
+    for (int tile = 0; tile < tiles; ++tile) {
+      raster::ForwardTile(frame, tile, &workspace, targets, &counters);
+    }
+    evaluations += counters.evaluations;
+    contributions += counters.contributions;
+  }
+
+  forward_model_ = &model;
+  forward_size_ = model.size();
+  stats_.gaussians = model.size();
+  stats_.visible_gaussians = visible_;
+  stats_.tile_pairs = pairs_;
+  stats_.forward_pixel_evaluations = evaluations;
+  stats_.forward_contributions = contributions;
+  stats_.threads = threads_;
+  UpdateMemoryStats();
+}
+
+void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
+                             const RenderOutput& output,
+                             const RenderOutputGradients& output_gradients,
+                             GaussianGradients* gradients) {
+  RGBDS_CHECK(gradients != nullptr, "Rasterizer::Backward: gradients is null");
+  RGBDS_CHECK(forward_model_ == &model && forward_size_ == model.size() &&
+                  grid_.width == view.camera.width() && grid_.height == view.camera.height(),
+              "Rasterizer::Backward must follow Forward() of the same model and view");
+  const std::size_t n = model.size();
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  RGBDS_CHECK(gradients->position_x.size() == n && gradients->position_y.size() == n &&
+                  gradients->position_z.size() == n && gradients->log_radius.size() == n &&
+                  gradients->opacity_logit.size() == n && gradients->sh_dc.size() == 3 * n &&
+                  gradients->sh_rest.size() == 3 * rest * n && gradients->semantic.size() == 3 * n,
+              "Gaussian gradients are not sized for the model of {} Gaussians (call ResetFor)", n);
+  const int width = grid_.width, height = grid_.height;
+  CheckGradientImage(output_gradients.rgb, 3, "rgb", width, height);
+  CheckGradientImage(output_gradients.depth, 1, "depth", width, height);
+  CheckGradientImage(output_gradients.alpha, 1, "alpha", width, height);
+  CheckGradientImage(output_gradients.semantic, 3, "semantic", width, height);
+
+  // Bands of tile rows: the unit of work and of gradient accumulation. Two tile rows per band
+  // where there are enough rows for load balance; a Gaussian crossing a band edge gets a slot in
+  // each band it touches.
+  const int ts = grid_.tile_size;
+  const int band_rows = std::max(1, std::min(2, grid_.tiles_y / 8));
+  const int bands = (grid_.tiles_y + band_rows - 1) / band_rows;
+  const std::size_t m = visible_;
+  slot_base_.resize(m);
+  chunk_slots_.assign(static_cast<std::size_t>(threads_) + 1, 0);
+  auto band_range = [&](std::size_t j, int* band_min, int* band_max) {
+    const ProjectedGaussian& g = projected_[j];
+    if (g.row_min > g.row_max) return false;
+    *band_min = g.row_min / ts / band_rows;
+    *band_max = g.row_max / ts / band_rows;
+    return true;
+  };
+#pragma omp parallel num_threads(threads_)
+  {
+    const int chunk = omp_get_thread_num();
+    const std::size_t begin = ChunkBegin(m, threads_, chunk),
+                      end = ChunkBegin(m, threads_, chunk + 1);
+    std::size_t count = 0;
+    int band_min = 0, band_max = 0;
+    for (std::size_t j = begin; j < end; ++j) {
+      if (band_range(j, &band_min, &band_max))
+        count += static_cast<std::size_t>(band_max - band_min + 1);
+    }
+    chunk_slots_[static_cast<std::size_t>(chunk) + 1] = count;
+#pragma omp barrier
+#pragma omp single
+    for (int c = 0; c < threads_; ++c) chunk_slots_[c + 1] += chunk_slots_[c];
+    std::size_t slot = chunk_slots_[static_cast<std::size_t>(chunk)];
+    for (std::size_t j = begin; j < end; ++j) {
+      if (!band_range(j, &band_min, &band_max)) {
+        slot_base_[j] = 0;
+        continue;
+      }
+      slot_base_[j] = static_cast<std::int32_t>(slot) - band_min;
+      slot += static_cast<std::size_t>(band_max - band_min + 1);
+    }
+  }
+  const std::size_t slot_count = chunk_slots_[static_cast<std::size_t>(threads_)];
+  slots_.resize(slot_count * raster::kSlotFields);
+
+  raster::FrameView frame;
+  frame.grid = grid_;
+  frame.gaussians = projected_.data();
+  frame.tile_begin = tile_begin_.data();
+  frame.tile_entries = scratch_.data();
+  frame.semantic = model.semantic.data();
+  for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
+  auto plane = [](const FloatImage& image, int c) -> const float* {
+    return image.empty() ? nullptr : image.plane(c);
+  };
+  raster::OutputGradientPlanes planes;
+  for (int c = 0; c < 3; ++c) {
+    planes.rgb[c] = plane(output_gradients.rgb, c);
+    planes.semantic[c] = plane(output_gradients.semantic, c);
+  }
+  planes.depth = plane(output_gradients.depth, 0);
+  planes.alpha = plane(output_gradients.alpha, 0);
+
+  const ViewParameters vp = MakeViewParameters(view, options_);
+  const int degree = model.sh_degree();
+  const int coefficients = model.sh_coefficients();
+  std::uint64_t evaluations = 0;
+
+#pragma omp parallel num_threads(threads_) reduction(+ : evaluations)
+  {
+    raster::TileWorkspace& workspace = workspaces_[static_cast<std::size_t>(omp_get_thread_num())];
+    raster::TileCounters counters;
+#pragma omp for schedule(static)
+    for (std::size_t s = 0; s < slots_.size(); ++s) slots_[s] = 0.0f;
+#pragma omp for schedule(dynamic, 1)
+    for (int band = 0; band < bands; ++band) {
+      const int ty_end = std::min(grid_.tiles_y, (band + 1) * band_rows);
+      for (int ty = band * band_rows; ty < ty_end; ++ty) {
+        for (int tx = 0; tx < grid_.tiles_x; ++tx) {
+          raster::BackwardTile(frame, ty * grid_.tiles_x + tx, band, final_transmittance_.data(),
+                               last_end_.data(), planes, slot_base_.data(), slots_.data(),
+                               &workspace, &counters);
+        }
+      }
+    }
+    evaluations += counters.evaluations;
+
+    // Chain the screen-space gradients of each visible Gaussian to its parameters; each Gaussian
+    // is written by one iteration, so no two threads touch the same output.
+#pragma omp for schedule(static)
+    for (std::size_t j = 0; j < m; ++j) {
+      const ProjectedGaussian& g = projected_[j];
+      int band_min = 0, band_max = 0;
+      if (!band_range(j, &band_min, &band_max)) continue;
+      double d[raster::kSlotFields] = {};
+      for (int band = band_min; band <= band_max; ++band) {
+        const float* slot =
+            slots_.data() + static_cast<std::size_t>(slot_base_[j] + band) * raster::kSlotFields;
+        for (int f = 0; f < raster::kSlotFields; ++f) d[f] += slot[f];
+      }
+      const std::uint32_t i = g.model_index;
+      const double mu[3] = {model.position_x[i], model.position_y[i], model.position_z[i]};
+      double p[3];
+      ToCamera(vp, mu[0], mu[1], mu[2], p);
+      const double inv_z = 1.0 / p[2];
+      const double d_u = d[raster::kSlotMeanU], d_v = d[raster::kSlotMeanV];
+      const double d_log_scale = d[raster::kSlotLogScale];
+      // u = fx x / z + cx, v = fy y / z + cy, log(r / z), and z itself (depth output).
+      const double d_cam[3] = {d_u * vp.fx * inv_z, d_v * vp.fy * inv_z,
+                               d[raster::kSlotDepth] - d_log_scale * inv_z -
+                                   (d_u * vp.fx * p[0] + d_v * vp.fy * p[1]) * inv_z * inv_z};
+      double d_world[3];
+      for (int c = 0; c < 3; ++c) {
+        d_world[c] = vp.rotation[c] * d_cam[0] + vp.rotation[3 + c] * d_cam[1] +
+                     vp.rotation[6 + c] * d_cam[2];
+      }
+
+      // Colour: recompute the unclamped SH value to know where the clamp at 0 was active.
+      double dir[3] = {mu[0] - vp.centre[0], mu[1] - vp.centre[1], mu[2] - vp.centre[2]};
+      const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+      for (double& x : dir) x = norm > 0.0 ? x / norm : 0.0;
+      double basis[16];
+      raster::ShBasis<double>(degree, dir, basis);
+      const float* sh_dc = model.sh_dc.data() + 3 * static_cast<std::size_t>(i);
+      const float* sh_rest =
+          model.sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
+      float* d_sh_rest =
+          gradients->sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
+      double basis_weight[16] = {};
+      for (int c = 0; c < 3; ++c) {
+        const double value =
+            raster::ShColourChannel<double, float>(coefficients, basis, sh_dc, sh_rest, c);
+        const double d_colour = value < 0.0 ? 0.0 : d[raster::kSlotColour + c];
+        gradients->sh_dc[3 * i + c] += static_cast<float>(basis[0] * d_colour);
+        for (int k = 1; k < coefficients; ++k) {
+          d_sh_rest[c * (coefficients - 1) + k - 1] += static_cast<float>(basis[k] * d_colour);
+          basis_weight[k] += d_colour * sh_rest[c * (coefficients - 1) + k - 1];
+        }
+        gradients->semantic[3 * i + c] += static_cast<float>(d[raster::kSlotSemantic + c]);
+      }
+      if (degree > 0 && norm > 0.0) {
+        double d_dir[3];
+        raster::ShBasisVjp<double>(degree, dir, basis_weight, d_dir);
+        const double along = d_dir[0] * dir[0] + d_dir[1] * dir[1] + d_dir[2] * dir[2];
+        for (int c = 0; c < 3; ++c) d_world[c] += (d_dir[c] - along * dir[c]) / norm;
+      }
+      gradients->position_x[i] += static_cast<float>(d_world[0]);
+      gradients->position_y[i] += static_cast<float>(d_world[1]);
+      gradients->position_z[i] += static_cast<float>(d_world[2]);
+      gradients->log_radius[i] += static_cast<float>(d_log_scale);
+      const double opacity = 1.0 / (1.0 + std::exp(-static_cast<double>(model.opacity_logit[i])));
+      gradients->opacity_logit[i] +=
+          static_cast<float>(d[raster::kSlotLogOpacity] * (1.0 - opacity));
+    }
+  }
+  stats_.backward_pixel_evaluations = evaluations;
+  UpdateMemoryStats();
+}
+
+void CpuRasterizer::UpdateMemoryStats() {
+  stats_.forward_working_bytes = projected_.capacity() * sizeof(ProjectedGaussian) +
+                                 scratch_.capacity() * sizeof(std::uint32_t) +
+                                 tile_begin_.capacity() * sizeof(std::uint32_t) +
+                                 chunk_cursor_.capacity() * sizeof(std::uint32_t);
+  stats_.backward_working_bytes =
+      slot_base_.capacity() * sizeof(std::int32_t) + slots_.capacity() * sizeof(float);
+  stats_.per_pixel_working_bytes = final_transmittance_.capacity() * sizeof(float) +
+                                   last_end_.capacity() * sizeof(std::uint32_t);
+}
+
+std::unique_ptr<Rasterizer> MakeCpuRasterizer(const RasterizerOptions& options) {
+  return std::make_unique<CpuRasterizer>(options);
+}
+
+}  // namespace rgbds

@@ -1,0 +1,78 @@
+#pragma once
+
+// The CPU back-end of the isotropic Gaussian rasterizer (rasterizer.h).
+//
+// Projection (per Gaussian, double precision, then stored in float):
+//   p_cam = T_cam_world mu, z = p_cam.z, culled unless near < z < far;
+//   (u, v) = (fx x / z + cx, fy y / z + cy) (OpenCV: pixel (u, v) samples at integer (u, v));
+//   sigma_x = fx r / z, sigma_y = fy r / z, r = exp(log_radius); o = sigmoid(opacity_logit),
+//   culled when o < 1/255.
+// Per pixel: q = ((u - mu_u) / sigma_x)^2 + ((v - mu_v) / sigma_y)^2,
+//   alpha = min(0.99, o exp(-q / 2)); the Gaussian contributes iff alpha >= 1/255 and q <= 9
+//   (the 3-sigma support: together q <= min(9, 2 ln(255 o))). Tile lists hold every Gaussian whose
+//   bounding box of that ellipse meets the tile, so tiling never changes the image.
+// Compositing front to back in z order (ties by index), the 3DGS stop rule: before compositing a
+//   contributing Gaussian, if T (1 - alpha) < 1e-4 the pixel stops and that Gaussian is not
+//   composited. rgb = sum T_i alpha_i c_i + T_final background, depth = sum T_i alpha_i z_i,
+//   alpha = 1 - T_final, semantic = sum T_i alpha_i s_i.
+// Colour: 3DGS's real SH basis at the unit direction (mu - camera centre) / |.|, plus 0.5,
+//   clamped at >= 0 (zero gradient where clamped).
+// Gradients are exact for this rule (zero through alpha where the 0.99 clamp is active).
+//
+// Work layout: Gaussians are depth-sorted once (radix sort of z), stored in that order as 40-byte
+// records, and binned into per-tile lists in that order (so the lists are sorted). The forward pass
+// runs OpenMP over tiles (dynamic schedule); the backward pass over bands of tile rows (dynamic),
+// accumulating screen-space gradients into one slot per (Gaussian, band) it touches, then merges
+// each Gaussian's slots in band order. No atomics; results do not depend on the thread count.
+
+#include <cstdint>
+#include <vector>
+
+#include "rasterizer_tiles.h"
+#include "rgbds/gaussian/rasterizer.h"
+
+namespace rgbds {
+
+class CpuRasterizer final : public Rasterizer {
+ public:
+  explicit CpuRasterizer(const RasterizerOptions& options);
+
+  void Forward(const GaussianModel& model, const RenderView& view, RenderOutput* output) override;
+  void Backward(const GaussianModel& model, const RenderView& view, const RenderOutput& output,
+                const RenderOutputGradients& output_gradients,
+                GaussianGradients* gradients) override;
+  RasterizerStats stats() const override { return stats_; }
+
+ private:
+  void SortByDepth(const GaussianModel& model, const RenderView& view);
+  void ProjectVisible(const GaussianModel& model, const RenderView& view);
+  void BinTiles();
+  void UpdateMemoryStats();
+
+  RasterizerOptions options_;
+  int threads_ = 1;
+  raster::TileGrid grid_;
+  std::size_t visible_ = 0;  // M
+  std::size_t pairs_ = 0;
+
+  std::vector<raster::ProjectedGaussian> projected_;  // [M] in depth order
+  // Radix-sort keys and values [4, N] (keys, values, and their ping-pong copies); once the
+  // records are built, the same memory holds the tile entries [pairs].
+  std::vector<std::uint32_t> scratch_;
+  std::vector<std::uint32_t> tile_begin_;          // [tiles + 1]
+  std::vector<std::uint32_t> chunk_cursor_;        // [threads, tiles] binning counts, then cursors
+  std::vector<std::uint32_t> histogram_;           // [2048] radix histogram
+  std::vector<float> final_transmittance_;         // [H, W]
+  std::vector<std::uint32_t> last_end_;            // [H, W]
+  std::vector<raster::TileWorkspace> workspaces_;  // [threads]
+  std::vector<std::int32_t> slot_base_;            // [M] first slot of Gaussian j minus its band
+  std::vector<float> slots_;                       // [S, 11] screen-space gradients
+  std::vector<std::size_t> chunk_slots_;           // [threads + 1] slot offsets of the chunks
+
+  // Identity of the last Forward(), which Backward() must match.
+  const GaussianModel* forward_model_ = nullptr;
+  std::size_t forward_size_ = 0;
+  RasterizerStats stats_;
+};
+
+}  // namespace rgbds

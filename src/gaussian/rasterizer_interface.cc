@@ -1,0 +1,37 @@
+// The back-end independent parts of rasterizer.h: option checks and gradient buffers.
+#include "rgbds/core/error.h"
+#include "rgbds/gaussian/rasterizer.h"
+
+#include <cmath>
+
+namespace rgbds {
+
+void RasterizerOptions::Check() const {
+  // The CPU back-end processes a tile row in vectors of 16 pixels.
+  RGBDS_CHECK(tile_size >= 16 && tile_size <= 64 && tile_size % 16 == 0,
+              "rasterizer tile size is {}, expected 16, 32, 48 or 64 pixels", tile_size);
+  RGBDS_CHECK(std::isfinite(near) && near > 0.0f, "rasterizer near plane is {}, expected > 0",
+              near);
+  RGBDS_CHECK(std::isfinite(far) && far > near,
+              "rasterizer far plane is {}, expected a finite value > near ({})", far, near);
+  for (float value : background) {
+    RGBDS_CHECK(std::isfinite(value), "rasterizer background value is {}, expected finite", value);
+  }
+  RGBDS_CHECK(threads >= 0, "rasterizer thread count is {}, expected >= 0 (0 = OpenMP default)",
+              threads);
+}
+
+void GaussianGradients::ResetFor(const GaussianModel& model) {
+  const std::size_t n = model.size();
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  position_x.assign(n, 0.0f);
+  position_y.assign(n, 0.0f);
+  position_z.assign(n, 0.0f);
+  log_radius.assign(n, 0.0f);
+  opacity_logit.assign(n, 0.0f);
+  sh_dc.assign(3 * n, 0.0f);
+  sh_rest.assign(3 * rest * n, 0.0f);
+  semantic.assign(3 * n, 0.0f);
+}
+
+}  // namespace rgbds

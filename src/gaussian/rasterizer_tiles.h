@@ -1,0 +1,144 @@
+#pragma once
+
+// Private to the CPU back-end: the data the tile kernels share (forward in
+// rasterizer_forward_tiles.cc, backward in rasterizer_backward_tiles.cc) and the per-pixel
+// arithmetic both must evaluate bit for bit alike, so that the backward pass sees exactly the
+// Gaussians the forward pass composited.
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include "rasterizer_math.h"
+
+namespace rgbds::raster {
+
+// Pixels per vector of the compositing loops: a 16-pixel tile row segment.
+inline constexpr int kLanes = 16;
+
+// One visible Gaussian as the compositing loops read it; stored in depth order, so the per-tile
+// lists (indices into this array, ascending) are depth-sorted by construction. 44 bytes.
+struct ProjectedGaussian {
+  float mean_u, mean_v;  // projected centre (pixels)
+  float a, b;            // -1 / (2 sigma_x^2), -1 / (2 sigma_y^2)
+  float log_opacity;     // ln(sigmoid(opacity_logit))
+  float depth;           // camera z
+  float colour[3];       // SH colour at the view direction, clamped at 0
+  std::uint32_t model_index;
+  // Image rows of its pixel rectangle (ScreenExtent), inclusive; row_min > row_max when it
+  // covers no pixel. Kept so the tile loops need not recompute the extent per tile.
+  std::uint16_t row_min, row_max;
+};
+
+struct TileGrid {
+  int width = 0, height = 0;  // image
+  int tile_size = 16;
+  int tiles_x = 0, tiles_y = 0;
+  int tile_count() const { return tiles_x * tiles_y; }
+};
+
+// What Forward() leaves for the tile kernels and Backward().
+struct FrameView {
+  TileGrid grid;
+  const ProjectedGaussian* gaussians = nullptr;  // [M]
+  const std::uint32_t* tile_begin = nullptr;     // [tiles + 1] offsets into tile_entries
+  const std::uint32_t* tile_entries = nullptr;   // [pairs] indices into gaussians
+  const float* semantic = nullptr;               // the model's [N, 3]
+  float background[3] = {0.0f, 0.0f, 0.0f};
+};
+
+// 64-byte aligned storage for the per-tile pixel state (aligned vector loads).
+template <typename T>
+struct AlignedAllocator {
+  using value_type = T;
+  AlignedAllocator() = default;
+  template <typename U>
+  AlignedAllocator(const AlignedAllocator<U>&) {}
+  T* allocate(std::size_t n) {
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(64)));
+  }
+  void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t(64)); }
+  template <typename U>
+  bool operator==(const AlignedAllocator<U>&) const {
+    return true;
+  }
+  template <typename U>
+  bool operator!=(const AlignedAllocator<U>&) const {
+    return false;
+  }
+};
+template <typename T>
+using AlignedVector = std::vector<T, AlignedAllocator<T>>;
+
+// Per-thread pixel state of one tile, planar [tile_size * tile_size] per field; reused.
+struct TileWorkspace {
+  // forward: transmittance, rgb, depth, semantic accumulators; backward: transmittance, suffix
+  // term and output gradients in the same arrays.
+  AlignedVector<float> field[10];
+  AlignedVector<std::int32_t> count, last_end, alive;
+  void Resize(int tile_size) {
+    const std::size_t n = static_cast<std::size_t>(tile_size) * tile_size;
+    for (auto& f : field) f.resize(n);
+    count.resize(n);
+    last_end.resize(n);
+    alive.resize(n);
+  }
+};
+
+// Gradient of one (Gaussian, band of tile rows) pair, in screen space: what the backward tile
+// loop accumulates and the final per-Gaussian pass chains to the parameters.
+enum SlotField : int {
+  kSlotMeanU = 0,                   // dL/d mean_u
+  kSlotMeanV,                       // dL/d mean_v
+  kSlotLogScale,                    // dL/d log(r / z) (both sigmas scale with r / z)
+  kSlotLogOpacity,                  // dL/d ln(o)
+  kSlotDepth,                       // dL/d z through the depth output only
+  kSlotColour,                      // dL/d colour, 3 values
+  kSlotSemantic = kSlotColour + 3,  // dL/d semantic, 3 values
+  kSlotFields = kSlotSemantic + 3,  // 11 floats
+};
+
+// The log-alpha of a Gaussian at a pixel of a tile row: `row_power` = log_opacity + b dv^2 and
+// du = du0 + lane. Shared by both passes so they agree bit for bit.
+inline float LanePower(float du, float a, float row_power) {
+  return std::fma(a * du, du, row_power);
+}
+
+struct TileCounters {
+  std::uint64_t evaluations = 0;    // (Gaussian, pixel) lanes computed
+  std::uint64_t contributions = 0;  // of which composited (forward) / differentiated (backward)
+};
+
+// Planar image outputs of the forward pass ([H, W] each) and what it keeps for the backward pass.
+struct ForwardTargets {
+  float* rgb[3];
+  float* depth;
+  float* alpha;
+  float* semantic[3];
+  std::uint32_t* contributors;
+  float* final_transmittance;  // [H, W] T after the last composited Gaussian
+  std::uint32_t* last_end;     // [H, W] 1 + list position of the last composited Gaussian, or 0
+};
+
+// Composites tile `tile` front to back.
+void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
+                 const ForwardTargets& targets, TileCounters* counters);
+
+// dL/d(outputs) as planar [H, W] planes; nullptr = zero.
+struct OutputGradientPlanes {
+  const float* rgb[3];
+  const float* depth;
+  const float* alpha;
+  const float* semantic[3];
+};
+
+// Back-to-front pass over tile `tile`, adding screen-space gradients of each of its Gaussians
+// into slots[slot_base[j] + band][kSlotFields] ([S, 11]).
+void BackwardTile(const FrameView& frame, int tile, int band, const float* final_transmittance,
+                  const std::uint32_t* last_end, const OutputGradientPlanes& gradients,
+                  const std::int32_t* slot_base, float* slots, TileWorkspace* workspace,
+                  TileCounters* counters);
+
+}  // namespace rgbds::raster

@@ -188,7 +188,7 @@ void AdamOptimizer::Step(GaussianModel* model, const GaussianGradients& gradient
     float* __restrict first = slot.first.data();
     float* __restrict second = slot.second.data();
     const float* __restrict gradient = gradient_array.data();
-    // Below a few thousand values the thread start costs more than the update.
+    // Below ~16 k values starting the team costs more than the update itself.
 #pragma omp parallel for simd num_threads(team) schedule(static) if (count > 16384)
     for (std::ptrdiff_t i = 0; i < count; ++i) {
       const float g = gradient[i];

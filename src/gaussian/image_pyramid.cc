@@ -15,16 +15,14 @@ namespace {
 // covers [s destination, (s + 1) destination), so every overlap is an exact integer and the
 // overlaps of one destination pixel sum to `source`.
 struct AxisFootprints {
-  std::vector<int> begin;             // [destination + 1] offsets into index / overlap
+  std::vector<int> begin;             // [destination + 1] offsets into index / overlap / weight
   std::vector<int> index;             // source pixel of each term
   std::vector<std::int64_t> overlap;  // its covered length (units of 1 / destination)
-  std::vector<float> weight;          // overlap / total: the term's share of the mean
-  std::int64_t total = 0;             // sum of the overlaps of one destination pixel (= source)
+  std::vector<float> weight;          // overlap / source: the term's share of the mean
 };
 
 AxisFootprints MakeFootprints(int source, int destination) {
   AxisFootprints footprints;
-  footprints.total = source;
   footprints.begin.reserve(destination + 1);
   for (int i = 0; i < destination; ++i) {
     footprints.begin.push_back(static_cast<int>(footprints.index.size()));

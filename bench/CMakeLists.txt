@@ -5,3 +5,7 @@ target_link_libraries(rgbds_rasterizer_benchmark PRIVATE rgbds_gaussian rgbds_sy
 # The benchmark reads the CPU back-end's private header for its stats.
 target_include_directories(rgbds_rasterizer_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/gaussian)
 rgbds_target_defaults(rgbds_rasterizer_benchmark)
+
+add_executable(rgbds_training_benchmark training_benchmark.cc)
+target_link_libraries(rgbds_training_benchmark PRIVATE rgbds_gaussian benchmark::benchmark)
+rgbds_target_defaults(rgbds_training_benchmark)

@@ -111,6 +111,7 @@ Action RegisterEvalCommand(CLI::App& app) {
     options.trajectory.rpe_frame_delta = static_cast<std::size_t>(eval_settings.rpe_frame_delta);
     options.trajectory.rpe_distance_delta = eval_settings.rpe_distance_delta;
     options.trajectory.rpe_all_pairs = eval_settings.rpe_all_pairs;
+    if (settings) options.png_depth_factor = settings->rgbd.depth_map_factor;
     std::vector<std::string> protocol_names = *protocols;
     if (protocol_names.empty() && !eval_settings.protocol.empty()) {
       protocol_names.push_back(eval_settings.protocol);

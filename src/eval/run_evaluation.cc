@@ -180,10 +180,11 @@ double HalfSmallestColourDistance(const SemanticPalette& palette, const std::vec
 }
 
 FrameScores ScoreFrame(const RunFolder& run, const Dataset& dataset, std::size_t index,
-                       LpipsModel* lpips, std::size_t* unknown_colour_pixels) {
+                       const RunEvaluationOptions& options, LpipsModel* lpips,
+                       std::size_t* unknown_colour_pixels) {
   FrameScores scores;
   const cv::Mat rendered_rgb = run.LoadRgbRender(index);
-  const cv::Mat rendered_depth = run.LoadDepthRender(index);
+  const cv::Mat rendered_depth = run.LoadDepthRender(index, options.png_depth_factor);
   const cv::Mat rendered_semantic = run.LoadSemanticRender(index);
   if (rendered_rgb.empty() && rendered_depth.empty() && rendered_semantic.empty()) return scores;
   const FrameData frame = dataset.Load(index);
@@ -258,6 +259,9 @@ nlohmann::json ProtocolJson(const ProtocolAccumulator& accumulator, const std::s
 
 void RunEvaluationOptions::Check() const {
   trajectory.Check();
+  RGBDS_CHECK(png_depth_factor > 0.0,
+              "PNG depth factor of the renders is {}, expected a positive value per metre",
+              png_depth_factor);
   RGBDS_CHECK(keyframe_time_tolerance > 0.0,
               "keyframe time tolerance is {}, expected a positive time in seconds",
               keyframe_time_tolerance);
@@ -320,8 +324,8 @@ RunEvaluation EvaluateRun(const RunFolder& run, const Dataset& dataset,
     std::size_t unknown_colour_pixels = 0;
     // Each frame is loaded and scored once, whatever number of protocols include it.
     for (const auto& [frame, protocol_indices] : protocols_of_frame) {
-      const FrameScores scores =
-          ScoreFrame(run, dataset, frame, lpips ? &*lpips : nullptr, &unknown_colour_pixels);
+      const FrameScores scores = ScoreFrame(run, dataset, frame, options, lpips ? &*lpips : nullptr,
+                                            &unknown_colour_pixels);
       for (std::size_t p : protocol_indices) {
         ProtocolAccumulator& accumulator = accumulators[p];
         if (!scores.has_rgb) {

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "rgbds/core/error.h"
+#include "rgbds/io/exr_io.h"
 #include "rgbds/io/image_io.h"
 
 namespace rgbds {
@@ -78,7 +79,14 @@ cv::Mat RunFolder::LoadRgbRender(std::size_t index) const {
   return ReadRgbImage(path);
 }
 
-cv::Mat RunFolder::LoadDepthRender(std::size_t index) const {
+cv::Mat RunFolder::LoadDepthRender(std::size_t index, double png_depth_factor) const {
+  const std::filesystem::path exr = root_ / "renders" / fmt::format("depth_{}.exr", index);
+  if (std::filesystem::exists(exr)) {
+    const cv::Mat depth = ReadFloatExr(exr);
+    RGBDS_CHECK(depth.type() == CV_32FC1, "depth render {} has 3 channels, expected one (metres)",
+                exr.string());
+    return depth;
+  }
   const std::filesystem::path tiff = root_ / "renders" / fmt::format("depth_{}.tiff", index);
   if (std::filesystem::exists(tiff)) {
     cv::Mat depth = ReadImageUnchanged(tiff, "depth render");
@@ -88,7 +96,7 @@ cv::Mat RunFolder::LoadDepthRender(std::size_t index) const {
     return depth;
   }
   const std::filesystem::path png = root_ / "renders" / fmt::format("depth_{}.png", index);
-  if (std::filesystem::exists(png)) return ReadDepthImage(png, 1000.0);
+  if (std::filesystem::exists(png)) return ReadDepthImage(png, png_depth_factor);
   return {};
 }
 

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "rgbds/core/error.h"
+#include "rgbds/io/exr_io.h"
 #include "rgbds/io/image_io.h"
 
 namespace rgbds {
@@ -72,8 +73,14 @@ TEST_F(RunFolderTest, ReadsTrajectoriesTimingAndRenders) {
 
   EXPECT_EQ(run.LoadRgbRender(2).at<cv::Vec3b>(2, 3), cv::Vec3b(1, 2, 3));
   EXPECT_TRUE(run.LoadRgbRender(1).empty());
-  EXPECT_FLOAT_EQ(run.LoadDepthRender(2).at<float>(1, 1), 1.2345f);  // float TIFF: exact
-  EXPECT_FLOAT_EQ(run.LoadDepthRender(3).at<float>(1, 1), 1.235f);   // PNG: millimetres
+  EXPECT_FLOAT_EQ(run.LoadDepthRender(2, 1000.0).at<float>(1, 1), 1.2345f);  // float TIFF: exact
+  EXPECT_FLOAT_EQ(run.LoadDepthRender(3, 1000.0).at<float>(1, 1), 1.235f);   // PNG: millimetres
+  WriteDepthImage(root_ / "renders" / "depth_1.png", depth, 5000.0);
+  // TUM's factor: round(1.2345 * 5000) = 6173 -> 1.2346 m.
+  EXPECT_FLOAT_EQ(run.LoadDepthRender(1, 5000.0).at<float>(1, 1), 6173.0f / 5000.0f);
+  cv::Mat exr_depth(3, 4, CV_32FC1, cv::Scalar(2.5f));
+  WriteFloatExr(root_ / "renders" / "depth_3.exr", exr_depth);
+  EXPECT_FLOAT_EQ(run.LoadDepthRender(3, 1000.0).at<float>(1, 1), 2.5f);  // EXR wins over PNG
   EXPECT_TRUE(run.LoadSemanticRender(2).empty());
 }
 
@@ -92,7 +99,7 @@ TEST_F(RunFolderTest, BadFilesAreErrorsNamingThem) {
                           cv::Mat(2, 2, CV_8UC1, cv::Scalar(3))));
   const RunFolder run = RunFolder::Read(root_);
   try {
-    run.LoadDepthRender(0);
+    run.LoadDepthRender(0, 1000.0);
     FAIL() << "expected rgbds::Error";
   } catch (const Error& error) {
     EXPECT_NE(std::string(error.what()).find("depth_0.tiff"), std::string::npos);

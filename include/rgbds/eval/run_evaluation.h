@@ -21,6 +21,9 @@ struct RunEvaluationOptions {
                                                EvaluationProtocol::Parse("non-keyframes")};
   // ONNX LPIPS model; empty = LPIPS reported as null with the reason.
   std::filesystem::path lpips_model;
+  // Stored value per metre of renders/depth_N.png (the settings' RGBD.DepthMapFactor, as
+  // `rgbds_slam render` writes them); float EXR/TIFF renders need none.
+  double png_depth_factor = 1000.0;
   // Keyframes (keyframes.txt) are matched to sequence frames by timestamp within this many s.
   double keyframe_time_tolerance = 1e-3;
 

@@ -31,7 +31,9 @@ struct RunTiming {
 //   trajectory.txt          TUM format, every frame (required)
 //   keyframes.txt           TUM format, the keyframes (optional; needed by keyframe protocols)
 //   renders/rgb_N.png       8-bit RGB render of sequence frame N (optional)
-//   renders/depth_N.tiff    32-bit float depth in metres (or renders/depth_N.png, uint16 mm)
+//   renders/depth_N.exr     32-bit float depth in metres (what `rgbds_slam render` writes), or
+//   renders/depth_N.tiff    32-bit float depth in metres, or
+//   renders/depth_N.png     uint16 depth in the dataset's depth factor (RGBD.DepthMapFactor)
 //   renders/semantic_N.png  8-bit RGB semantic colours (decoded by nearest palette colour)
 //   timing.json             see RunTiming (optional)
 class RunFolder {
@@ -48,8 +50,10 @@ class RunFolder {
 
   // Renders of sequence frame `index`; empty cv::Mat when the file does not exist. Throws
   // rgbds::Error for a file that exists but cannot be decoded or has the wrong type.
-  cv::Mat LoadRgbRender(std::size_t index) const;       // CV_8UC3 RGB
-  cv::Mat LoadDepthRender(std::size_t index) const;     // CV_32FC1 metres
+  cv::Mat LoadRgbRender(std::size_t index) const;  // CV_8UC3 RGB
+  // CV_32FC1 metres; the first of depth_N.exr, .tiff, .png that exists (a PNG is divided by
+  // `png_depth_factor`, the stored value per metre).
+  cv::Mat LoadDepthRender(std::size_t index, double png_depth_factor) const;
   cv::Mat LoadSemanticRender(std::size_t index) const;  // CV_8UC3 RGB
 
  private:

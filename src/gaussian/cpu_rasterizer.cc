@@ -20,6 +20,8 @@ constexpr std::uint32_t kCulledKey = std::numeric_limits<std::uint32_t>::max();
 // Radix sort of the 32-bit depth keys in three passes of 11 bits.
 constexpr int kRadixBits = 11;
 constexpr int kRadixBuckets = 1 << kRadixBits;
+// Gaussians ahead that the depth-ordered projection loop prefetches.
+constexpr std::size_t kPrefetchDistance = 12;
 
 // The view in double: rotation (row-major), translation, intrinsics, camera centre in the world.
 struct ViewParameters {
@@ -78,6 +80,14 @@ std::size_t ChunkBegin(std::size_t n, int chunks, int c) {
   return n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
 }
 
+// Resizes `image` without filling it (new elements are zero, kept ones keep their values).
+void SizeImage(int width, int height, int channels, FloatImage* image) {
+  image->width = width;
+  image->height = height;
+  image->channels = channels;
+  image->data.resize(static_cast<std::size_t>(width) * height * channels);
+}
+
 void CheckModel(const GaussianModel& model) {
   const std::size_t n = model.size();
   const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
@@ -105,7 +115,7 @@ CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(option
   threads_ = options_.threads > 0 ? options_.threads : omp_get_max_threads();
   workspaces_.resize(static_cast<std::size_t>(threads_));
   for (auto& workspace : workspaces_) workspace.Resize(options_.tile_size);
-  histogram_.resize(static_cast<std::size_t>(kRadixBuckets));
+  histogram_.resize(3 * static_cast<std::size_t>(kRadixBuckets));
 }
 
 // Depth keys of all N Gaussians (culled ones last), radix-sorted with their indices: stable, so
@@ -147,18 +157,28 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
 
   // LSD radix sort; only the visible prefix matters, but culled keys must move to the end, so
   // all N keys take part. Three passes leave the result in the `_out` arrays.
+  // The three digit histograms come from one read of the keys (a permutation does not change
+  // them), then each pass only scatters.
+  std::fill(histogram_.begin(), histogram_.end(), 0u);
+  std::uint32_t* digit_count[3];
+  for (int pass = 0; pass < 3; ++pass) digit_count[pass] = histogram_.data() + pass * kRadixBuckets;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t key = keys[i];
+    ++digit_count[0][key & (kRadixBuckets - 1)];
+    ++digit_count[1][(key >> kRadixBits) & (kRadixBuckets - 1)];
+    ++digit_count[2][key >> (2 * kRadixBits)];
+  }
   for (int pass = 0; pass < 3; ++pass) {
     const int shift = pass * kRadixBits;
-    std::fill(histogram_.begin(), histogram_.end(), 0u);
-    for (std::size_t i = 0; i < n; ++i) ++histogram_[(keys[i] >> shift) & (kRadixBuckets - 1)];
+    std::uint32_t* cursor = digit_count[pass];
     std::uint32_t sum = 0;
-    for (auto& bucket : histogram_) {
-      const std::uint32_t count = bucket;
-      bucket = sum;
+    for (int b = 0; b < kRadixBuckets; ++b) {
+      const std::uint32_t count = cursor[b];
+      cursor[b] = sum;
       sum += count;
     }
     for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t slot = histogram_[(keys[i] >> shift) & (kRadixBuckets - 1)]++;
+      const std::uint32_t slot = cursor[(keys[i] >> shift) & (kRadixBuckets - 1)]++;
       keys_out[slot] = keys[i];
       values_out[slot] = values[i];
     }
@@ -190,6 +210,21 @@ void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView&
     const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
     for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
       const std::uint32_t i = order[j];
+      // Depth order visits the model's arrays at random: prefetch a few Gaussians ahead, or the
+      // loop waits on cache misses (most of its time without this).
+      if (j + kPrefetchDistance < end) {
+        const std::size_t next = order[j + kPrefetchDistance];
+        __builtin_prefetch(&model.position_x[next]);
+        __builtin_prefetch(&model.position_y[next]);
+        __builtin_prefetch(&model.position_z[next]);
+        __builtin_prefetch(&model.log_radius[next]);
+        __builtin_prefetch(&model.opacity_logit[next]);
+        __builtin_prefetch(&model.sh_dc[3 * next]);
+        if (coefficients > 1) {
+          const float* rest = model.sh_rest.data() + 3 * (coefficients - 1) * next;
+          for (int k = 0; k < 3 * (coefficients - 1); k += 16) __builtin_prefetch(rest + k);
+        }
+      }
       double p[3];
       ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
       raster::ScreenGaussian<double> sg;
@@ -291,11 +326,13 @@ void CpuRasterizer::Forward(const GaussianModel& model, const RenderView& view,
   ProjectVisible(model, view);
   BinTiles();
 
-  output->rgb.Reset(width, height, 3);
-  output->depth.Reset(width, height, 1);
-  output->alpha.Reset(width, height, 1);
-  output->semantic.Reset(width, height, 3);
-  output->contributors.assign(static_cast<std::size_t>(width) * height, 0u);
+  // Every tile writes every one of its pixels, and the tiles cover the image, so the outputs are
+  // only sized here, not filled (filling them cost ~1 ms at 640x480).
+  SizeImage(width, height, 3, &output->rgb);
+  SizeImage(width, height, 1, &output->depth);
+  SizeImage(width, height, 1, &output->alpha);
+  SizeImage(width, height, 3, &output->semantic);
+  output->contributors.resize(static_cast<std::size_t>(width) * height);
   final_transmittance_.resize(static_cast<std::size_t>(width) * height);
   last_end_.resize(static_cast<std::size_t>(width) * height);
 

@@ -83,6 +83,14 @@ void BackwardTile(const FrameView& frame, int tile, int band, const float* final
     }
   }
 
+  // Largest last contributor per tile row: a Gaussian at a later list position cannot touch it.
+  std::int32_t row_end_max[kMaxTileSize];
+  for (int y = 0; y < ts; ++y) {
+    std::int32_t row_max = 0;
+    for (int x = 0; x < ts; ++x) row_max = std::max(row_max, last_end[y * ts + x]);
+    row_end_max[y] = row_max;
+  }
+
   const std::uint32_t* list = frame.tile_entries + frame.tile_begin[tile];
   std::uint64_t evaluations = 0;
   std::uint64_t contributions = 0;
@@ -100,15 +108,25 @@ void BackwardTile(const FrameView& frame, int tile, int band, const float* final
     const int row_end = std::min(static_cast<int>(g.row_max) + 1, tile_y0 + valid_h) - tile_y0;
     const std::int32_t position = k + 1;
 
+    // Row-blocks no lane of which contributes are skipped, as in ForwardTile (adding their zero
+    // terms would change no bit).
+    float du0s[kMaxTileSize / kLanes], near_du[kMaxTileSize / kLanes];
+    for (int block = 0; block < blocks; ++block) {
+      du0s[block] = static_cast<float>(tile_x0 + block * kLanes) - g.mean_u;
+      near_du[block] = NearestLaneDu(du0s[block]);
+    }
+
     for (auto& sum : sums) std::fill(sum, sum + kLanes, 0.0f);
     int touched = 0;
     for (int row = row_begin; row < row_end; ++row) {
+      if (row_end_max[row] < position) continue;
       const float dv = static_cast<float>(tile_y0 + row) - g.mean_v;
       const float row_power = std::fma(g.b * dv, dv, g.log_opacity);
       if (row_power < min_power) continue;
       for (int block = 0; block < blocks; ++block) {
+        if (LanePower(near_du[block], a, row_power) < min_power) continue;
         const int base = row * ts + block * kLanes;
-        const float du0 = static_cast<float>(tile_x0 + block * kLanes) - g.mean_u;
+        const float du0 = du0s[block];
         int hits = 0;
 #pragma omp simd reduction(+ : hits)
         for (int lane = 0; lane < kLanes; ++lane) {

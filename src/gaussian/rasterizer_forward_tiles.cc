@@ -44,6 +44,9 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
     }
   }
   int alive_pixels = valid_w * valid_h;
+  // Live pixels per tile row: a row whose pixels have all stopped is skipped whole.
+  int row_alive[kMaxTileSize];
+  for (int y = 0; y < ts; ++y) row_alive[y] = y < valid_h ? valid_w : 0;
 
   const std::uint32_t begin = frame.tile_begin[tile];
   const int list_size = static_cast<int>(frame.tile_begin[tile + 1] - begin);
@@ -61,14 +64,23 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
     const int row_begin = std::max(static_cast<int>(g.row_min), tile_y0) - tile_y0;
     const int row_end = std::min(static_cast<int>(g.row_max) + 1, tile_y0 + valid_h) - tile_y0;
     const std::int32_t position = k + 1;
+    // Per block, the du of the lane nearest the centre: a row-block whose nearest lane misses
+    // min_power has no contributing lane (NearestLaneDu), so it is skipped without changing a bit.
+    float du0s[kMaxTileSize / kLanes], near_du[kMaxTileSize / kLanes];
+    for (int block = 0; block < blocks; ++block) {
+      du0s[block] = static_cast<float>(tile_x0 + block * kLanes) - g.mean_u;
+      near_du[block] = NearestLaneDu(du0s[block]);
+    }
 
     for (int row = row_begin; row < row_end; ++row) {
+      if (row_alive[row] == 0) continue;
       const float dv = static_cast<float>(tile_y0 + row) - g.mean_v;
       const float row_power = std::fma(g.b * dv, dv, g.log_opacity);
       if (row_power < min_power) continue;
       for (int block = 0; block < blocks; ++block) {
+        if (LanePower(near_du[block], a, row_power) < min_power) continue;
         const int base = row * ts + block * kLanes;
-        const float du0 = static_cast<float>(tile_x0 + block * kLanes) - g.mean_u;
+        const float du0 = du0s[block];
         int stops = 0;
         int adds = 0;
 #pragma omp simd reduction(+ : stops, adds)
@@ -98,6 +110,7 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
           adds += add ? 1 : 0;
         }
         alive_pixels -= stops;
+        row_alive[row] -= stops;
         contributions += static_cast<std::uint64_t>(adds);
         evaluations += kLanes;
       }

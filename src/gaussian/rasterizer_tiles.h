@@ -5,6 +5,8 @@
 // arithmetic both must evaluate bit for bit alike, so that the backward pass sees exactly the
 // Gaussians the forward pass composited.
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -17,6 +19,8 @@ namespace rgbds::raster {
 
 // Pixels per vector of the compositing loops: a 16-pixel tile row segment.
 inline constexpr int kLanes = 16;
+// Largest tile side RasterizerOptions::Check() accepts (fixed-size per-row arrays).
+inline constexpr int kMaxTileSize = 64;
 
 // One visible Gaussian as the compositing loops read it; stored in depth order, so the per-tile
 // lists (indices into this array, ascending) are depth-sorted by construction. 44 bytes.
@@ -104,6 +108,21 @@ enum SlotField : int {
 // du = du0 + lane. Shared by both passes so they agree bit for bit.
 inline float LanePower(float du, float a, float row_power) {
   return std::fma(a * du, du, row_power);
+}
+
+// The list of a tile row's lanes where a Gaussian's log-alpha is largest, for skipping rows that
+// no lane can reach. For a fixed row the lane power fma(a du, du, row_power) (a < 0) is, in float
+// as in exact arithmetic, non-increasing in |du| (rounding is monotone and odd), and du = du0 +
+// lane rounds without changing sign, so the largest lane power sits at the lane closest to the
+// centre: one of ceil(-du0) - 1 and ceil(-du0), clamped to the tile row. Returns that lane's du
+// exactly as the lane loops compute it, so `LanePower(NearestLaneDu(..), a, row_power) <
+// min_power` proves that no lane of the row contributes.
+inline float NearestLaneDu(float du0) {
+  const float first_right = std::ceil(-du0);  // first lane with du >= 0 (exact: integral)
+  const float hi = std::min(std::max(first_right, 0.0f), static_cast<float>(kLanes - 1));
+  const float lo = std::min(std::max(first_right - 1.0f, 0.0f), static_cast<float>(kLanes - 1));
+  const float du_hi = du0 + hi, du_lo = du0 + lo;
+  return std::abs(du_lo) < std::abs(du_hi) ? du_lo : du_hi;
 }
 
 struct TileCounters {

@@ -63,8 +63,10 @@ struct RasterizerStats {
   std::size_t gaussians = 0;          // in the model
   std::size_t visible_gaussians = 0;  // in front of the camera, opaque enough, on screen
   std::size_t tile_pairs = 0;         // (Gaussian, tile) entries of the per-tile lists
-  // (Gaussian, pixel) evaluations of the compositing loop (every pixel of every tile row the
-  // Gaussian's extent touches: the lanes the vector loop computes) and those that composited.
+  // (Gaussian, pixel) evaluations of the compositing loop: the lanes the vector loop computes,
+  // i.e. every pixel of the tile rows it visits for the Gaussian (rows that no pixel of the
+  // Gaussian's support reaches, and rows whose pixels have all stopped, are skipped and not
+  // counted), and those that composited.
   std::uint64_t forward_pixel_evaluations = 0;
   std::uint64_t forward_contributions = 0;
   std::uint64_t backward_pixel_evaluations = 0;

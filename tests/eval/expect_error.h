@@ -7,6 +7,21 @@
 
 #include "rgbds/core/error.h"
 
+namespace rgbds {
+
+// Runs `function` and returns the rgbds::Error message it throws ("" when it does not throw).
+template <typename Function>
+std::string ErrorMessage(Function&& function) {
+  try {
+    function();
+  } catch (const Error& error) {
+    return error.what();
+  }
+  return "";
+}
+
+}  // namespace rgbds
+
 // EXPECT_ERROR_MENTIONS(statement, "part", ...): expects `statement` to throw rgbds::Error whose
 // message contains every one of the parts.
 #define EXPECT_ERROR_MENTIONS(statement, ...)                                    \

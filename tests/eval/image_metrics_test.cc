@@ -6,21 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_error.h"
+
 #include "rgbds/core/error.h"
 
 namespace rgbds {
 namespace {
-
-// Runs `function` and returns the rgbds::Error message it throws ("" when it does not throw).
-template <typename Function>
-std::string ErrorMessage(Function&& function) {
-  try {
-    function();
-  } catch (const Error& error) {
-    return error.what();
-  }
-  return "";
-}
 
 cv::Mat RandomImage(int width, int height, std::uint64_t seed) {
   cv::Mat image(height, width, CV_8UC3);

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_error.h"
 #include "onnx_test_model.h"
 #include "rgbds/core/error.h"
 
@@ -12,16 +13,6 @@ namespace rgbds {
 namespace {
 
 namespace fs = std::filesystem;
-
-template <typename Function>
-std::string ErrorMessage(Function&& function) {
-  try {
-    function();
-  } catch (const Error& error) {
-    return error.what();
-  }
-  return "";
-}
 
 class LpipsModelTest : public ::testing::Test {
  protected:

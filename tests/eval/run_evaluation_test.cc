@@ -199,8 +199,7 @@ TEST_F(RunEvaluationTest, BadInputIsAnErrorNamingIt) {
   // A missing LPIPS model is reported before any work is done.
   RunEvaluationOptions options;
   options.lpips_model = root_ / "no_lpips.onnx";
-  EXPECT_ERROR_MENTIONS(EvaluateRun(RunFolder::Read(run_dir_), *dataset, options),
-                        "no_lpips.onnx");
+  EXPECT_ERROR_MENTIONS(EvaluateRun(RunFolder::Read(run_dir_), *dataset, options), "no_lpips.onnx");
   // A trajectory with a duplicated timestamp.
   Trajectory duplicated = ReadTumTrajectory(run_dir_ / "trajectory.txt");
   duplicated[2].timestamp = duplicated[1].timestamp;

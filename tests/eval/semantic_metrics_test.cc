@@ -5,20 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include "expect_error.h"
 #include "rgbds/core/error.h"
 
 namespace rgbds {
 namespace {
-
-template <typename Function>
-std::string ErrorMessage(Function&& function) {
-  try {
-    function();
-  } catch (const Error& error) {
-    return error.what();
-  }
-  return "";
-}
 
 // ---------------------------------------------------------------------------------------------
 // Colour decoding

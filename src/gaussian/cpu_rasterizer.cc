@@ -115,7 +115,7 @@ CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(option
   threads_ = options_.threads > 0 ? options_.threads : omp_get_max_threads();
   workspaces_.resize(static_cast<std::size_t>(threads_));
   for (auto& workspace : workspaces_) workspace.Resize(options_.tile_size);
-  histogram_.resize(3 * static_cast<std::size_t>(kRadixBuckets));
+  histogram_.resize(static_cast<std::size_t>(threads_) * kRadixBuckets);
 }
 
 // Depth keys of all N Gaussians (culled ones last), radix-sorted with their indices: stable, so
@@ -124,70 +124,88 @@ CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(option
 void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& view) {
   const std::size_t n = model.size();
   if (scratch_.size() < 4 * n) scratch_.resize(4 * n);
-  std::uint32_t* keys = scratch_.data();  // [N]
-  std::uint32_t* values = keys + n;       // [N]
-  std::uint32_t* keys_out = values + n;   // [N]
-  std::uint32_t* values_out = keys_out + n;
+  std::uint32_t* const keys_in = scratch_.data();  // [N]
+  std::uint32_t* const values_in = keys_in + n;    // [N]
+  std::uint32_t* const keys_tmp = values_in + n;   // [N]
+  std::uint32_t* const values_tmp = keys_tmp + n;
   const ViewParameters vp = MakeViewParameters(view, options_);
   // o >= 1/255 <=> logit >= ln(1 / 254).
   const float min_logit = -5.537334267018537f;
   const double width = grid_.width, height = grid_.height;
+  const int threads = threads_;
+  std::uint32_t* counts = histogram_.data();  // [threads, buckets]
   std::size_t visible = 0;
 
-#pragma omp parallel for schedule(static) num_threads(threads_) reduction(+ : visible)
-  for (std::size_t i = 0; i < n; ++i) {
-    double p[3];
-    ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
-    std::uint32_t key = kCulledKey;
-    if (p[2] > vp.near && p[2] < vp.far && model.opacity_logit[i] >= min_logit) {
-      const double inv_z = 1.0 / p[2];
-      const double u = vp.fx * p[0] * inv_z + vp.cx, v = vp.fy * p[1] * inv_z + vp.cy;
-      const double extent = 3.01 * std::exp(static_cast<double>(model.log_radius[i])) * inv_z;
-      const double ex = vp.fx * extent + 1.0, ey = vp.fy * extent + 1.0;
-      if (u + ex >= 0.0 && u - ex <= width - 1.0 && v + ey >= 0.0 && v - ey <= height - 1.0) {
-        const float z = static_cast<float>(p[2]);
-        std::memcpy(&key, &z, sizeof(key));  // positive floats order like their bits
-        ++visible;
+  // One parallel region: keys of chunk c, then three LSD passes, each a per-chunk histogram, an
+  // exclusive prefix over (bucket, chunk) and a stable scatter of each chunk in order. Chunk c of
+  // bucket b lands after every smaller bucket and after chunks < c of bucket b, so the result is
+  // the serial stable sort's, whatever the thread count. Only the visible prefix matters, but
+  // culled keys must move to the end, so all N keys take part; the three passes leave the result
+  // in the `_out` arrays.
+#pragma omp parallel num_threads(threads) reduction(+ : visible)
+  {
+    const int chunk = omp_get_thread_num();
+    const std::size_t begin = ChunkBegin(n, threads, chunk),
+                      end = ChunkBegin(n, threads, chunk + 1);
+    // Each thread's own copies of the ping-pong pointers, swapped alike after every pass.
+    std::uint32_t *keys = keys_in, *values = values_in, *keys_out = keys_tmp,
+                  *values_out = values_tmp;
+    std::uint32_t* count = counts + static_cast<std::size_t>(chunk) * kRadixBuckets;
+    std::fill(count, count + kRadixBuckets, 0u);
+    for (std::size_t i = begin; i < end; ++i) {
+      double p[3];
+      ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
+      std::uint32_t key = kCulledKey;
+      if (p[2] > vp.near && p[2] < vp.far && model.opacity_logit[i] >= min_logit) {
+        const double inv_z = 1.0 / p[2];
+        const double u = vp.fx * p[0] * inv_z + vp.cx, v = vp.fy * p[1] * inv_z + vp.cy;
+        // Conservative (3.01 sigma + 1 px against the exact 3.003 sigma + 1e-3 px): float exp's
+        // 1e-7 relative error cannot cull a Gaussian the exact extent keeps.
+        const double extent = 3.01 * std::exp(model.log_radius[i]) * inv_z;
+        const double ex = vp.fx * extent + 1.0, ey = vp.fy * extent + 1.0;
+        if (u + ex >= 0.0 && u - ex <= width - 1.0 && v + ey >= 0.0 && v - ey <= height - 1.0) {
+          const float z = static_cast<float>(p[2]);
+          std::memcpy(&key, &z, sizeof(key));  // positive floats order like their bits
+          ++visible;
+        }
       }
+      keys[i] = key;
+      values[i] = static_cast<std::uint32_t>(i);
+      ++count[key & (kRadixBuckets - 1)];
     }
-    keys[i] = key;
-    values[i] = static_cast<std::uint32_t>(i);
+    for (int pass = 0; pass < 3; ++pass) {
+      const int shift = pass * kRadixBits;
+      if (pass > 0) {
+        std::fill(count, count + kRadixBuckets, 0u);
+        for (std::size_t i = begin; i < end; ++i) ++count[(keys[i] >> shift) & (kRadixBuckets - 1)];
+      }
+#pragma omp barrier
+#pragma omp single
+      {
+        std::uint32_t sum = 0;
+        for (int b = 0; b < kRadixBuckets; ++b) {
+          for (int c = 0; c < threads; ++c) {
+            std::uint32_t& cell = counts[static_cast<std::size_t>(c) * kRadixBuckets + b];
+            const std::uint32_t chunk_count = cell;
+            cell = sum;
+            sum += chunk_count;
+          }
+        }
+      }  // implicit barrier
+      for (std::size_t i = begin; i < end; ++i) {
+        const std::uint32_t slot = count[(keys[i] >> shift) & (kRadixBuckets - 1)]++;
+        keys_out[slot] = keys[i];
+        values_out[slot] = values[i];
+      }
+#pragma omp barrier
+      std::swap(keys, keys_out);
+      std::swap(values, values_out);
+    }
   }
   visible_ = visible;
-
-  // LSD radix sort; only the visible prefix matters, but culled keys must move to the end, so
-  // all N keys take part. Three passes leave the result in the `_out` arrays.
-  // The three digit histograms come from one read of the keys (a permutation does not change
-  // them), then each pass only scatters.
-  std::fill(histogram_.begin(), histogram_.end(), 0u);
-  std::uint32_t* digit_count[3];
-  for (int pass = 0; pass < 3; ++pass) digit_count[pass] = histogram_.data() + pass * kRadixBuckets;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t key = keys[i];
-    ++digit_count[0][key & (kRadixBuckets - 1)];
-    ++digit_count[1][(key >> kRadixBits) & (kRadixBuckets - 1)];
-    ++digit_count[2][key >> (2 * kRadixBits)];
-  }
-  for (int pass = 0; pass < 3; ++pass) {
-    const int shift = pass * kRadixBits;
-    std::uint32_t* cursor = digit_count[pass];
-    std::uint32_t sum = 0;
-    for (int b = 0; b < kRadixBuckets; ++b) {
-      const std::uint32_t count = cursor[b];
-      cursor[b] = sum;
-      sum += count;
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::uint32_t slot = cursor[(keys[i] >> shift) & (kRadixBuckets - 1)]++;
-      keys_out[slot] = keys[i];
-      values_out[slot] = values[i];
-    }
-    std::swap(keys, keys_out);
-    std::swap(values, values_out);
-  }
-  // After an odd number of swaps the sorted values sit in the second half; move them to the
+  // After three (an odd number of) passes the sorted values sit in values_tmp; move them to the
   // front of scratch_ so ProjectVisible() reads scratch_[0, M).
-  std::memmove(scratch_.data(), values, visible_ * sizeof(std::uint32_t));
+  std::memmove(scratch_.data(), values_tmp, visible_ * sizeof(std::uint32_t));
 }
 
 // Builds the depth-ordered records from the sorted indices in scratch_[0, M) and counts each
@@ -228,8 +246,11 @@ void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView&
       double p[3];
       ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
       raster::ScreenGaussian<double> sg;
-      if (!raster::ProjectGaussian<double>(p, std::exp(static_cast<double>(model.log_radius[i])),
-                                           model.opacity_logit[i], vp.fx, vp.fy, vp.cx, vp.cy,
+      // Radius and log-opacity in float (libm's double exp/log1p were ~5 % of the forward pass);
+      // the centre and the extents stay in double.
+      const double radius = std::exp(model.log_radius[i]);
+      const double log_opacity = raster::LogSigmoid(model.opacity_logit[i]);
+      if (!raster::ProjectGaussian<double>(p, radius, log_opacity, vp.fx, vp.fy, vp.cx, vp.cy,
                                            vp.near, vp.far, &sg)) {
         projected_[j] = EmptyRecord(i);
         continue;
@@ -298,12 +319,18 @@ void CpuRasterizer::BinTiles() {
     std::uint32_t* cursor = chunk_cursor_.data() + static_cast<std::size_t>(chunk) * tiles;
     const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
     for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
+      // The rows are stored (row_min > row_max for an empty record); the columns are the ones
+      // ProjectVisible() counted: the same RecordRect() of the same record.
+      const ProjectedGaussian& g = projected_[j];
+      if (g.row_min > g.row_max) continue;
       PixelRect rect;
-      if (!RecordRect(projected_[j], grid_, &rect)) continue;
-      for (int ty = rect.y0 / ts; ty <= rect.y1 / ts; ++ty) {
-        for (int tx = rect.x0 / ts; tx <= rect.x1 / ts; ++tx) {
-          entries[cursor[ty * grid_.tiles_x + tx]++] = static_cast<std::uint32_t>(j);
-        }
+      RecordRect(g, grid_, &rect);
+      const int tx0 = rect.x0 / ts, tx1 = rect.x1 / ts;
+      const int ty1 = g.row_max / ts;
+      for (int ty = g.row_min / ts; ty <= ty1; ++ty) {
+        std::uint32_t* row_cursor = cursor + ty * grid_.tiles_x;
+        for (int tx = tx0; tx <= tx1; ++tx)
+          entries[row_cursor[tx]++] = static_cast<std::uint32_t>(j);
       }
     }
   }

@@ -61,7 +61,7 @@ class CpuRasterizer final : public Rasterizer {
   std::vector<std::uint32_t> scratch_;
   std::vector<std::uint32_t> tile_begin_;          // [tiles + 1]
   std::vector<std::uint32_t> chunk_cursor_;        // [threads, tiles] binning counts, then cursors
-  std::vector<std::uint32_t> histogram_;           // [3, 2048] radix histograms
+  std::vector<std::uint32_t> histogram_;           // [threads, 2048] radix histograms
   std::vector<float> final_transmittance_;         // [H, W]
   std::vector<std::uint32_t> last_end_;            // [H, W]
   std::vector<raster::TileWorkspace> workspaces_;  // [threads]

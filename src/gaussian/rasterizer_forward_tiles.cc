@@ -52,6 +52,8 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
   const int list_size = static_cast<int>(frame.tile_begin[tile + 1] - begin);
   const std::uint32_t* list = frame.tile_entries + begin;
   std::uint64_t evaluations = 0;
+  // Composited pairs: the sum of the per-pixel counts, taken at the end (a second per-block
+  // reduction in the lane loop cost more than this sum).
   std::uint64_t contributions = 0;
 
   for (int k = 0; k < list_size && alive_pixels > 0; ++k) {
@@ -82,8 +84,7 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
         const int base = row * ts + block * kLanes;
         const float du0 = du0s[block];
         int stops = 0;
-        int adds = 0;
-#pragma omp simd reduction(+ : stops, adds)
+#pragma omp simd reduction(+ : stops)
         for (int lane = 0; lane < kLanes; ++lane) {
           const int i = base + lane;
           const float power = LanePower(du0 + static_cast<float>(lane), a, row_power);
@@ -107,11 +108,9 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
           count[i] += add ? 1 : 0;
           last_end[i] = add ? position : last_end[i];
           stops += stop ? 1 : 0;
-          adds += add ? 1 : 0;
         }
         alive_pixels -= stops;
         row_alive[row] -= stops;
-        contributions += static_cast<std::uint64_t>(adds);
         evaluations += kLanes;
       }
     }
@@ -132,6 +131,7 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
       targets.semantic[1][out + x] = sem1[i];
       targets.semantic[2][out + x] = sem2[i];
       targets.contributors[out + x] = static_cast<std::uint32_t>(count[i]);
+      contributions += static_cast<std::uint64_t>(count[i]);
       targets.final_transmittance[out + x] = t;
       targets.last_end[out + x] = static_cast<std::uint32_t>(last_end[i]);
     }

@@ -42,6 +42,13 @@ RGBDS_RASTER_FN T Sigmoid(T x) {
   return T(1) / (T(1) + std::exp(-x));
 }
 
+// log(sigmoid(l)) = -log(1 + e^-l), written stably for both signs. The CPU back-end evaluates it
+// in float (the record stores it in float; a few ulp of float are far inside the tests' 1e-5).
+template <typename T>
+RGBDS_RASTER_FN T LogSigmoid(T l) {
+  return l >= T(0) ? -std::log1p(std::exp(-l)) : l - std::log1p(std::exp(l));
+}
+
 // exp(x) for x <= 0 in float, written so that GCC vectorises it inside `omp simd` loops: no libm
 // call and no std::floor (GCC does not vectorise floorf without -fno-trapping-math). The nearest
 // integer n = round(x / ln2) comes from adding 1.5 * 2^23 (round to nearest in float arithmetic),
@@ -94,16 +101,14 @@ struct ScreenGaussian {
   T min_power;
 };
 
-// Projects camera-frame centre p_cam with world radius `radius` and opacity logit. Returns false
-// when the Gaussian is culled (z outside (near, far) or opacity below 1/255).
+// Projects camera-frame centre p_cam with world radius `radius` and log-opacity
+// LogSigmoid(opacity_logit). Returns false when the Gaussian is culled (z outside (near, far) or
+// opacity below 1/255).
 template <typename T>
-RGBDS_RASTER_FN bool ProjectGaussian(const T p_cam[3], T radius, T opacity_logit, T fx, T fy, T cx,
+RGBDS_RASTER_FN bool ProjectGaussian(const T p_cam[3], T radius, T log_opacity, T fx, T fy, T cx,
                                      T cy, T near, T far, ScreenGaussian<T>* out) {
   const T z = p_cam[2];
   if (!(z > near && z < far)) return false;
-  // log(sigmoid(l)) = -log(1 + e^-l), written stably for both signs.
-  const T log_opacity = opacity_logit >= T(0) ? -std::log1p(std::exp(-opacity_logit))
-                                              : opacity_logit - std::log1p(std::exp(opacity_logit));
   if (log_opacity < T(kLogMinAlpha)) return false;
   const T inv_z = T(1) / z;
   out->mean_u = fx * p_cam[0] * inv_z + cx;

@@ -1,12 +1,12 @@
 #include "rgbds/eval/run_evaluation.h"
 
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <optional>
 
 #include <fmt/format.h>
 
+#include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
 #include "rgbds/eval/image_metrics.h"
 #include "rgbds/eval/lpips.h"
@@ -372,19 +372,7 @@ RunEvaluation EvaluateRun(const RunFolder& run, const Dataset& dataset,
 }
 
 void WriteMetricsJson(const std::filesystem::path& path, const nlohmann::json& metrics) {
-  const std::filesystem::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream file(temporary);
-    RGBDS_CHECK(static_cast<bool>(file), "{}: cannot write (expected a writable run folder)",
-                temporary.string());
-    file << metrics.dump(2) << "\n";
-    file.flush();
-    RGBDS_CHECK(static_cast<bool>(file), "{}: write failed (disk full?)", temporary.string());
-  }
-  std::error_code error;
-  std::filesystem::rename(temporary, path, error);
-  RGBDS_CHECK(!error, "{}: cannot replace with {} ({})", path.string(), temporary.string(),
-              error.message());
+  WriteFileAtomically(path, [&](std::ostream& file) { file << metrics.dump(2) << "\n"; });
 }
 
 }  // namespace rgbds

@@ -14,6 +14,7 @@
 #include <spdlog/spdlog.h>
 
 #include "ply_header.h"
+#include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
 
 // The body is written and read by copying float32 values as they lie in memory.
@@ -95,11 +96,7 @@ void FillRecord(const GaussianModel& model, std::size_t i, ColourSource colour, 
 
 void WritePly(const std::filesystem::path& path, const GaussianModel& model, ColourSource colour) {
   CheckModelArrays(model, path);
-  const std::filesystem::path temporary = path.string() + ".tmp";
-  try {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    RGBDS_CHECK(static_cast<bool>(file), "{}: cannot write (is the folder writable?)",
-                temporary.string());
+  WriteFileAtomically(path, [&](std::ostream& file) {
     const int degree = colour == ColourSource::kAppearance ? model.sh_degree() : 0;
     file << GaussianPlyHeader(model.size(), degree);
     std::vector<float> buffer(kVerticesPerChunk * kWrittenFloatsPerVertex);
@@ -111,17 +108,7 @@ void WritePly(const std::filesystem::path& path, const GaussianModel& model, Col
       file.write(reinterpret_cast<const char*>(buffer.data()),
                  static_cast<std::streamsize>(count * kWrittenFloatsPerVertex * sizeof(float)));
     }
-    file.close();
-    RGBDS_CHECK(!file.fail(), "{}: write failed (disk full?)", temporary.string());
-    std::error_code error;
-    std::filesystem::rename(temporary, path, error);
-    RGBDS_CHECK(!error, "{}: cannot replace with {} ({})", path.string(), temporary.string(),
-                error.message());
-  } catch (...) {
-    std::error_code ignored;
-    std::filesystem::remove(temporary, ignored);
-    throw;
-  }
+  });
 }
 
 // ---- reading ----

@@ -44,5 +44,12 @@ lists=/var/lib/apt/lists
 if [ -z "$(find "$lists" -maxdepth 1 -name '*Packages*' -mtime -1 2>/dev/null | head -n 1)" ]; then
   "${sudo_cmd[@]}" apt-get update -q
 fi
-DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends \
-  "${missing[@]}"
+install() {
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends \
+    "${missing[@]}"
+}
+# A recent but incomplete package index (or a mirror that moved on) is refreshed once and retried.
+if ! install; then
+  "${sudo_cmd[@]}" apt-get update -q
+  install
+fi

@@ -45,7 +45,7 @@ if [ -z "$(find "$lists" -maxdepth 1 -name '*Packages*' -mtime -1 2>/dev/null | 
   "${sudo_cmd[@]}" apt-get update -q
 fi
 install() {
-  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends \
+  "${sudo_cmd[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends \
     "${missing[@]}"
 }
 # A recent but incomplete package index (or a mirror that moved on) is refreshed once and retried.

@@ -1,4 +1,4 @@
-add_executable(rgbds_slam main.cc dataset_arguments.cc command_synth.cc command_eval.cc
+add_executable(rgbds_slam main.cc dataset_arguments.cc progress.cc command_synth.cc command_eval.cc
                           command_info.cc command_render.cc)
 target_link_libraries(rgbds_slam PRIVATE rgbds_core rgbds_io rgbds_synth rgbds_eval rgbds_gaussian
                                          CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -78,9 +78,8 @@ int RunRender(const RenderArguments& arguments) {
     rasterizer->Forward(model, view, &output);
     WriteRenderedFrame(out_dir, pose_index, output, settings.rgbd.depth_map_factor);
     ++rendered;
-    fmt::print(stderr, "\rrender: frame {}/{}", rendered, frames);
+    PrintProgress("render", rendered, frames);
   }
-  fmt::print(stderr, "\n");
   fmt::print("render: wrote {} frame{} of {}x{} ({} Gaussians from {}) to {}\n", rendered,
              rendered == 1 ? "" : "s", view.camera.width(), view.camera.height(), model.size(),
              map_file.string(), out_dir.string());

@@ -1,5 +1,3 @@
-#include <unistd.h>
-
 #include <cstdio>
 
 #include <fmt/format.h>
@@ -28,16 +26,9 @@ Action RegisterSynthCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_flag("--noise", options->noise, "Kinect-like depth noise and holes, image noise");
   return [out_dir, options]() {
-    // A live counter on a terminal; in a log (CI, a batch script) one line per tenth.
-    const bool terminal = ::isatty(STDERR_FILENO) != 0;
     const SyntheticStats stats =
-        GenerateSyntheticSequence(*out_dir, *options, [terminal](int done, int total) {
-          if (terminal) {
-            fmt::print(stderr, "\rsynth: frame {}/{}", done, total);
-            if (done == total) fmt::print(stderr, "\n");
-          } else if (done == total || (done * 10) / total != ((done - 1) * 10) / total) {
-            fmt::print(stderr, "synth: frame {}/{}\n", done, total);
-          }
+        GenerateSyntheticSequence(*out_dir, *options, [](int done, int total) {
+          PrintProgress("synth", static_cast<std::size_t>(done), static_cast<std::size_t>(total));
         });
     fmt::print("synth: wrote {} frames of {}x{} to {} in {:.1f} s ({:.2f} frames/s)\n",
                stats.frames, options->width, options->height, *out_dir, stats.seconds,

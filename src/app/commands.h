@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -21,6 +22,10 @@ Action RegisterSynthCommand(CLI::App& app);
 Action RegisterEvalCommand(CLI::App& app);
 Action RegisterInfoCommand(CLI::App& app);
 Action RegisterRenderCommand(CLI::App& app);
+
+// Progress of a long command on stderr: a live "label: frame done/total" counter on a terminal,
+// one line per tenth of the work when stderr is a log (CI, batch scripts).
+void PrintProgress(const char* label, std::size_t done, std::size_t total);
 
 // Dataset selection shared by the commands that read a sequence: --dataset, --config, --layout.
 struct DatasetArguments {

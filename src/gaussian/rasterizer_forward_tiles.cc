@@ -15,10 +15,9 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
                  const ForwardTargets& targets, TileCounters* counters) {
   const TileGrid& grid = frame.grid;
   const int ts = grid.tile_size;
-  const int tile_x0 = (tile % grid.tiles_x) * ts;
-  const int tile_y0 = (tile / grid.tiles_x) * ts;
-  const int valid_w = std::min(ts, grid.width - tile_x0);
-  const int valid_h = std::min(ts, grid.height - tile_y0);
+  const TileBounds bounds = grid.Bounds(tile);
+  const int tile_x0 = bounds.x0, tile_y0 = bounds.y0;
+  const int valid_w = bounds.width, valid_h = bounds.height;
   const int blocks = ts / kLanes;
 
   float* __restrict transmittance = workspace->field[0].data();  // [ts, ts]
@@ -63,18 +62,15 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
     const float s0 = s[0], s1 = s[1], s2 = s[2];
     const float a = g.a;
     const float min_power = MinPower(g.log_opacity);
-    const int row_begin = std::max(static_cast<int>(g.row_min), tile_y0) - tile_y0;
-    const int row_end = std::min(static_cast<int>(g.row_max) + 1, tile_y0 + valid_h) - tile_y0;
     const std::int32_t position = k + 1;
     // Per block, the du of the lane nearest the centre: a row-block whose nearest lane misses
     // min_power has no contributing lane (NearestLaneDu), so it is skipped without changing a bit.
-    float du0s[kMaxTileSize / kLanes], near_du[kMaxTileSize / kLanes];
-    for (int block = 0; block < blocks; ++block) {
-      du0s[block] = static_cast<float>(tile_x0 + block * kLanes) - g.mean_u;
-      near_du[block] = NearestLaneDu(du0s[block]);
-    }
+    GaussianInTile placed;
+    PlaceGaussianInTile(g, bounds, blocks, &placed);
+    const float* __restrict du0s = placed.du0;
+    const float* __restrict near_du = placed.near_du;
 
-    for (int row = row_begin; row < row_end; ++row) {
+    for (int row = placed.row_begin; row < placed.row_end; ++row) {
       if (row_alive[row] == 0) continue;
       const float dv = static_cast<float>(tile_y0 + row) - g.mean_v;
       const float row_power = std::fma(g.b * dv, dv, g.log_opacity);

@@ -36,11 +36,25 @@ struct ProjectedGaussian {
   std::uint16_t row_min, row_max;
 };
 
+// The pixels of one tile: its origin in the image and the part of it inside the image.
+struct TileBounds {
+  int x0 = 0, y0 = 0;
+  int width = 0, height = 0;  // <= tile_size at the right and bottom edges
+};
+
 struct TileGrid {
   int width = 0, height = 0;  // image
   int tile_size = 16;
   int tiles_x = 0, tiles_y = 0;
   int tile_count() const { return tiles_x * tiles_y; }
+  TileBounds Bounds(int tile) const {
+    TileBounds bounds;
+    bounds.x0 = (tile % tiles_x) * tile_size;
+    bounds.y0 = (tile / tiles_x) * tile_size;
+    bounds.width = std::min(tile_size, width - bounds.x0);
+    bounds.height = std::min(tile_size, height - bounds.y0);
+    return bounds;
+  }
 };
 
 // What Forward() leaves for the tile kernels and Backward().
@@ -123,6 +137,24 @@ inline float NearestLaneDu(float du0) {
   const float lo = std::min(std::max(first_right - 1.0f, 0.0f), static_cast<float>(kLanes - 1));
   const float du_hi = du0 + hi, du_lo = du0 + lo;
   return std::abs(du_lo) < std::abs(du_hi) ? du_lo : du_hi;
+}
+
+// Where one Gaussian meets one tile, shared by the forward and backward kernels so that both
+// visit exactly the same rows and row-blocks.
+struct GaussianInTile {
+  int row_begin = 0, row_end = 0;        // tile rows [begin, end) within the Gaussian's row range
+  float du0[kMaxTileSize / kLanes];      // per row-block, du of its first lane
+  float near_du[kMaxTileSize / kLanes];  // per row-block, du of the lane nearest the centre
+};
+
+inline void PlaceGaussianInTile(const ProjectedGaussian& g, const TileBounds& tile, int blocks,
+                                GaussianInTile* placed) {
+  placed->row_begin = std::max(static_cast<int>(g.row_min), tile.y0) - tile.y0;
+  placed->row_end = std::min(static_cast<int>(g.row_max) + 1, tile.y0 + tile.height) - tile.y0;
+  for (int block = 0; block < blocks; ++block) {
+    placed->du0[block] = static_cast<float>(tile.x0 + block * kLanes) - g.mean_u;
+    placed->near_du[block] = NearestLaneDu(placed->du0[block]);
+  }
 }
 
 struct TileCounters {

@@ -171,22 +171,19 @@ void BM_ForwardBackward(benchmark::State& state) {
 }
 
 // ~102k Gaussians (every 3rd pixel) at levels 0, 1, 2; ~77k (every 4th) at 640x480.
-BENCHMARK(BM_Forward)
-    ->Args({0, 3, 0, 0})
-    ->Args({1, 3, 0, 0})
-    ->Args({2, 3, 0, 0})
-    ->Args({0, 3, 3, 0})
-    ->Args({0, 3, 0, 1})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
-BENCHMARK(BM_Backward)
-    ->Args({0, 3, 0, 0})
-    ->Args({1, 3, 0, 0})
-    ->Args({2, 3, 0, 0})
-    ->Args({0, 3, 3, 0})
-    ->Args({0, 3, 0, 1})
-    ->Unit(benchmark::kMillisecond)
-    ->UseRealTime();
+// Args {level, pixel stride, SH degree, threads (0 = all)}; BM_Forward and BM_Backward share them:
+// levels 0-2 at SH degree 0, then level 0 at SH degree 3 and on one thread.
+void SingleDirectionCases(benchmark::internal::Benchmark* benchmark) {
+  benchmark->Args({0, 3, 0, 0})
+      ->Args({1, 3, 0, 0})
+      ->Args({2, 3, 0, 0})
+      ->Args({0, 3, 3, 0})
+      ->Args({0, 3, 0, 1})
+      ->Unit(benchmark::kMillisecond)
+      ->UseRealTime();
+}
+BENCHMARK(BM_Forward)->Apply(SingleDirectionCases);
+BENCHMARK(BM_Backward)->Apply(SingleDirectionCases);
 BENCHMARK(BM_ForwardBackward)
     ->Args({0, 4, 0, 0})
     ->Args({0, 4, 3, 0})

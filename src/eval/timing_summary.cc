@@ -2,8 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numeric>
 #include <vector>
+
+#include "rgbds/eval/trajectory_metrics.h"
 
 namespace rgbds {
 namespace {
@@ -28,15 +29,11 @@ TimingSummary SummariseTiming(const RunTiming& timing) {
   const std::vector<double>& times = timing.tracking_ms;
   summary.tracked_frames = times.size();
   if (!times.empty()) {
-    const double mean = std::accumulate(times.begin(), times.end(), 0.0) / times.size();
-    std::vector<double> sorted = times;
-    std::sort(sorted.begin(), sorted.end());
-    const std::size_t mid = sorted.size() / 2;
-    summary.tracking_ms_median =
-        sorted.size() % 2 == 1 ? sorted[mid] : 0.5 * (sorted[mid - 1] + sorted[mid]);
+    const ErrorStatistics stats = ComputeStatistics(times);
+    summary.tracking_ms_median = stats.median;
     summary.tracking_ms_p95 = NearestRankPercentile(times, 0.95);
-    summary.tracking_ms_mean = mean;
-    if (mean > 0.0) summary.tracking_fps = 1000.0 / mean;
+    summary.tracking_ms_mean = stats.mean;
+    if (stats.mean > 0.0) summary.tracking_fps = 1000.0 / stats.mean;
   }
   summary.mapping_iterations_per_second = Ratio(timing.mapping_iterations, timing.mapping_seconds);
   summary.mapping_fps = Ratio(timing.frames, timing.mapping_seconds);

@@ -141,6 +141,9 @@ RGBDS_RASTER_FN bool ScreenExtent(T mean_u, T mean_v, T a, T b, T log_opacity, i
   const T fx0 = std::ceil(mean_u - ex), fx1 = std::floor(mean_u + ex);
   const T fy0 = std::ceil(mean_v - ey), fy1 = std::floor(mean_v + ey);
   if (!(fx1 >= T(0) && fy1 >= T(0) && fx0 <= T(width - 1) && fy0 <= T(height - 1))) return false;
+  // A Gaussian smaller than a pixel can fall between two pixel rows (or columns): its support then
+  // holds no pixel centre, and it is empty, not a one-row rectangle with y0 > y1.
+  if (fx0 > fx1 || fy0 > fy1) return false;
   rect->x0 = fx0 < T(0) ? 0 : static_cast<int>(fx0);
   rect->y0 = fy0 < T(0) ? 0 : static_cast<int>(fy0);
   rect->x1 = fx1 > T(width - 1) ? width - 1 : static_cast<int>(fx1);

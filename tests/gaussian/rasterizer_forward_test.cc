@@ -147,6 +147,30 @@ TEST(RasterizerForward, CullsBehindNearAndBeyondFar) {
   for (float g : gradients.opacity_logit) ASSERT_EQ(g, 0.0f);
 }
 
+// Gaussians far smaller than a pixel (sigma down to 0.05 px, as on a coarse pyramid level) often
+// fall between two pixel rows or columns and cover no pixel centre: they must be empty, not
+// counted into a tile list that the binning then leaves unfilled (a past bug: stale tile entries,
+// garbage and crashes).
+TEST(RasterizerForward, SubPixelGaussiansBetweenPixelCentresMatchReference) {
+  SceneSpec spec;
+  spec.gaussians = 800;
+  spec.min_sigma_px = 0.05;
+  spec.max_sigma_px = 1.5;
+  for (std::uint32_t seed : {21u, 22u, 23u}) {
+    TestScene scene = MakeScene(spec, seed);
+    ExpectMatchesReference(scene);
+    auto rasterizer = MakeCpuRasterizer(scene.options);
+    RenderOutput output;
+    rasterizer->Forward(scene.model, scene.view, &output);
+    RenderOutputGradients output_gradients;
+    output_gradients.rgb = FloatImage(spec.width, spec.height, 3, 1.0f);
+    GaussianGradients gradients;
+    gradients.ResetFor(scene.model);
+    rasterizer->Backward(scene.model, scene.view, output, output_gradients, &gradients);
+    for (float g : gradients.sh_dc) ASSERT_TRUE(std::isfinite(g));
+  }
+}
+
 TEST(RasterizerForward, TransparentGaussiansAreSkipped) {
   SceneSpec spec;
   spec.gaussians = 40;

@@ -94,7 +94,7 @@ double L1Loss(const FloatImage& rendered, const FloatImage& target, float gradie
   return sum / static_cast<double>(count);
 }
 
-DepthL1Result DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
+DepthLossResult DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
                           float gradient_weight, FloatImage* gradient) {
   CheckSameShape(rendered, target, "depth L1 loss");
   RGBDS_CHECK(rendered.channels == 1, "depth L1 loss: depth image has {} channels, expected 1",
@@ -110,7 +110,7 @@ DepthL1Result DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
     sum += std::abs(r[i] - t[i]);
     ++valid;
   }
-  DepthL1Result result;
+  DepthLossResult result;
   result.valid_count = valid;
   if (valid == 0) return result;
   result.loss = sum / static_cast<double>(valid);
@@ -395,7 +395,7 @@ TrainingLossTerms TrainingLoss::Evaluate(const RenderOutput& rendered, const Flo
       gradients->depth.Reset(rendered.depth.width, rendered.depth.height, rendered.depth.channels);
       depth_gradient = &gradients->depth;
     }
-    const DepthL1Result depth =
+    const DepthLossResult depth =
         DepthL1Loss(rendered.depth, target_depth, options_.depth_weight, depth_gradient);
     terms.depth = depth.loss;
     terms.depth_valid_count = depth.valid_count;

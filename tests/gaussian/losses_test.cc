@@ -297,7 +297,7 @@ TEST(DepthL1LossTest, MasksInvalidTargets) {
   FloatImage rendered(6, 1, 1), target(6, 1, 1), gradient(6, 1, 1);
   rendered.data = {1.0f, 2.0f, 3.0f, 4.0f, 5.0f, 6.0f};
   target.data = {1.5f, 0.0f, 2.0f, -1.0f, nan, inf};
-  const DepthL1Result result = DepthL1Loss(rendered, target, 2.0f, &gradient);
+  const DepthLossResult result = DepthL1Loss(rendered, target, 2.0f, &gradient);
   EXPECT_EQ(result.valid_count, 2u);
   EXPECT_DOUBLE_EQ(result.loss, (0.5 + 1.0) / 2.0);
   const std::vector<float> expected = {-1.0f, 0.0f, 1.0f, 0.0f, 0.0f, 0.0f};  // 2 sign / 2
@@ -306,7 +306,7 @@ TEST(DepthL1LossTest, MasksInvalidTargets) {
 
 TEST(DepthL1LossTest, NoValidPixelGivesZero) {
   FloatImage rendered(3, 1, 1, 1.0f), target(3, 1, 1, 0.0f), gradient(3, 1, 1);
-  const DepthL1Result result = DepthL1Loss(rendered, target, 1.0f, &gradient);
+  const DepthLossResult result = DepthL1Loss(rendered, target, 1.0f, &gradient);
   EXPECT_EQ(result.valid_count, 0u);
   EXPECT_EQ(result.loss, 0.0);
   for (float g : gradient.data) EXPECT_EQ(g, 0.0f);
@@ -318,7 +318,7 @@ TEST(DepthL1LossTest, GradientMatchesFiniteDifferences) {
   FloatImage y = NoisyCopy(x, &rng, 0.5f);
   for (std::size_t i = 0; i < y.data.size(); i += 5) y.data[i] = 0.0f;  // holes
   FloatImage gradient(13, 17, 1);
-  const DepthL1Result result = DepthL1Loss(x, y, 1.0f, &gradient);
+  const DepthLossResult result = DepthL1Loss(x, y, 1.0f, &gradient);
   EXPECT_NEAR(result.loss, ReferenceDepthL1(ToDouble(x), ToDouble(y)), 1e-6);
   const DoubleImage target = ToDouble(y);
   const std::vector<double> reference = FiniteDifferences(

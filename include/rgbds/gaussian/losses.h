@@ -22,7 +22,7 @@ namespace rgbds {
 double L1Loss(const FloatImage& rendered, const FloatImage& target, float gradient_weight = 0.0f,
               FloatImage* gradient = nullptr);
 
-struct DepthL1Result {
+struct DepthLossResult {
   double loss = 0.0;            // mean |rendered - target| over the valid pixels (0 when none)
   std::size_t valid_count = 0;  // pixels whose target depth is valid
 };
@@ -30,7 +30,7 @@ struct DepthL1Result {
 // Masked L1 of a depth image ([1, H, W], metres): pixels whose target is not finite or <= 0 (no
 // measurement) are left out and get a zero gradient; the mean is over the valid pixels only, so
 // the loss does not shrink as holes grow. Subgradient 0 at equality, as L1Loss.
-DepthL1Result DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
+DepthLossResult DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
                           float gradient_weight = 0.0f, FloatImage* gradient = nullptr);
 
 // SSIM as the 3DGS training code computes it: an 11x11 Gaussian window (sigma 1.5, weights

@@ -1,5 +1,6 @@
-add_executable(rgbds_slam main.cc dataset_arguments.cc progress.cc command_synth.cc command_eval.cc
-                          command_info.cc command_render.cc)
+add_executable(rgbds_slam main.cc dataset_arguments.cc progress.cc evaluation_summary.cc
+                          command_synth.cc command_eval.cc command_info.cc command_render.cc
+                          command_map.cc)
 target_link_libraries(rgbds_slam PRIVATE rgbds_core rgbds_io rgbds_synth rgbds_eval rgbds_gaussian
                                          CLI11::CLI11 nlohmann_json::nlohmann_json)
 rgbds_target_defaults(rgbds_slam)

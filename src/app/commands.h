@@ -5,10 +5,14 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "rgbds/core/settings.h"
+#include "rgbds/eval/run_evaluation.h"
+#include "rgbds/eval/run_folder.h"
 #include "rgbds/io/dataset.h"
 
 namespace rgbds::app {
@@ -22,10 +26,13 @@ Action RegisterSynthCommand(CLI::App& app);
 Action RegisterEvalCommand(CLI::App& app);
 Action RegisterInfoCommand(CLI::App& app);
 Action RegisterRenderCommand(CLI::App& app);
+Action RegisterMapCommand(CLI::App& app);
 
 // Progress of a long command on stderr: a live "label: frame done/total" counter on a terminal,
-// one line per tenth of the work when stderr is a log (CI, batch scripts).
-void PrintProgress(const char* label, std::size_t done, std::size_t total);
+// one line per tenth of the work when stderr is a log (CI, batch scripts). `details` (figures
+// such as "keyframes 3  loss 0.12") follow the counter on the same line.
+void PrintProgress(const char* label, std::size_t done, std::size_t total,
+                   const std::string& details = "");
 
 // Dataset selection shared by the commands that read a sequence: --dataset, --config, --layout.
 struct DatasetArguments {
@@ -37,5 +44,24 @@ struct DatasetArguments {
   // Loads the settings (when --config was given) into `settings` and opens the dataset.
   std::unique_ptr<Dataset> Open(std::optional<Settings>* settings) const;
 };
+
+// Evaluation choices shared by `eval` and `map`: --protocol, --lpips-model, --alignment, each
+// overriding the settings' Eval.* key when given.
+struct EvaluationArguments {
+  std::vector<std::string> protocols;
+  std::string lpips_model;
+  std::string alignment;
+
+  void AddTo(CLI::App& command);
+  // The evaluation options of the settings' Eval.* keys (their defaults without settings) with
+  // the overrides applied. Throws rgbds::Error for an unknown protocol or alignment, so a command
+  // can check them before it starts any work.
+  RunEvaluationOptions Options(const std::optional<Settings>& settings) const;
+};
+
+// Evaluates a run folder against the dataset, writes RUN/metrics.json and prints the summary
+// table on stdout; returns the metrics.
+nlohmann::json EvaluateAndPrint(const RunFolder& run, const Dataset& dataset,
+                                const RunEvaluationOptions& options);
 
 }  // namespace rgbds::app

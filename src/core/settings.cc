@@ -204,7 +204,16 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.useSemantic", &gaussian->use_semantic);
   reader.Read("Gaussian.shDegree", &gaussian->sh_degree);
   reader.Read("Gaussian.iterationsPerKeyframe", &gaussian->iterations_per_keyframe);
+  reader.Read("Gaussian.finalIterations", &gaussian->final_iterations);
   reader.Read("Gaussian.maxGaussians", &gaussian->max_gaussians);
+  reader.Read("Gaussian.keyframeEvery", &gaussian->keyframe_every);
+  reader.Read("Gaussian.keyframeTranslation", &gaussian->keyframe_translation);
+  reader.Read("Gaussian.keyframeRotation", &gaussian->keyframe_rotation);
+  reader.Read("Gaussian.seedStride", &gaussian->seed_stride);
+  reader.Read("Gaussian.coarseUsesPerLevel", &gaussian->coarse_uses_per_level);
+  reader.Read("Gaussian.densifyInterval", &gaussian->densify_interval);
+  reader.Read("Gaussian.densifyGradient", &gaussian->densify_gradient);
+  reader.Read("Gaussian.pruneOpacity", &gaussian->prune_opacity);
 }
 
 void ParseEval(KeyReader& reader, EvalOptions* eval) {
@@ -282,8 +291,35 @@ void GaussianOptions::Check() const {
   RGBDS_CHECK(iterations_per_keyframe >= 0,
               "key 'Gaussian.iterationsPerKeyframe' is {}, expected a non-negative count",
               iterations_per_keyframe);
+  RGBDS_CHECK(final_iterations >= 0,
+              "key 'Gaussian.finalIterations' is {}, expected a non-negative count",
+              final_iterations);
   RGBDS_CHECK(max_gaussians > 0, "key 'Gaussian.maxGaussians' is {}, expected a positive count",
               max_gaussians);
+  RGBDS_CHECK(keyframe_every >= 0,
+              "key 'Gaussian.keyframeEvery' is {}, expected a non-negative frame count",
+              keyframe_every);
+  RGBDS_CHECK(keyframe_translation >= 0.0,
+              "key 'Gaussian.keyframeTranslation' is {}, expected a non-negative distance in metres",
+              keyframe_translation);
+  RGBDS_CHECK(keyframe_rotation >= 0.0 && keyframe_rotation <= 180.0,
+              "key 'Gaussian.keyframeRotation' is {}, expected 0 to 180 degrees", keyframe_rotation);
+  RGBDS_CHECK(keyframe_every > 0 || keyframe_translation > 0.0 || keyframe_rotation > 0.0,
+              "keys 'Gaussian.keyframeEvery/keyframeTranslation/keyframeRotation' are all 0, "
+              "expected at least one keyframe rule");
+  RGBDS_CHECK(seed_stride >= 1 && seed_stride <= 64,
+              "key 'Gaussian.seedStride' is {}, expected 1 to 64 pixels", seed_stride);
+  RGBDS_CHECK(coarse_uses_per_level >= 0,
+              "key 'Gaussian.coarseUsesPerLevel' is {}, expected a non-negative count",
+              coarse_uses_per_level);
+  RGBDS_CHECK(densify_interval >= 0,
+              "key 'Gaussian.densifyInterval' is {}, expected a non-negative count",
+              densify_interval);
+  RGBDS_CHECK(densify_gradient > 0.0,
+              "key 'Gaussian.densifyGradient' is {}, expected a positive gradient",
+              densify_gradient);
+  RGBDS_CHECK(prune_opacity >= 0.0 && prune_opacity < 1.0,
+              "key 'Gaussian.pruneOpacity' is {}, expected an opacity in [0, 1)", prune_opacity);
 }
 
 void EvalOptions::Check() const {

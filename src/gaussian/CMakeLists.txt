@@ -6,6 +6,8 @@ rgbds_library(rgbds_gaussian
     rasterizer_interface.cc cpu_rasterizer.cc rasterizer_forward_tiles.cc rasterizer_backward_tiles.cc
     losses.cc image_pyramid.cc adam.cc
     gaussian_ply.cc ply_header.cc render_images.cc
+    gaussian_mapping_thread.cc
+    gaussian_mapper.cc
   PUBLIC_DEPS rgbds_core rgbds_io
   PRIVATE_DEPS OpenMP::OpenMP_CXX)
 # The rasterizer's compositing loops: without -fno-trapping-math GCC will not if-convert their

@@ -80,6 +80,54 @@ awk -v d="$corner_depth" 'BEGIN { exit !(d == 0) }' || fail "render: corner dept
 expect_error "render a missing map" "nothing.ply" "$binary" render --map "$work/nothing.ply" \
   --poses "$data/groundtruth.txt" --config "$data/settings.yaml" --out "$work/render2"
 
+# map: a small synthetic sequence mapped at its ground-truth poses, with few iterations; then the
+# same through --poses FILE, and its bad-input cases.
+small=$work/small
+"$binary" synth --out "$small" --frames 12 --width 80 --height 60 --seed 5 >/dev/null 2>&1 ||
+  fail "synth of the small sequence exited non-zero"
+map_run=$work/map_run
+"$binary" map --config "$small/settings.yaml" --dataset "$small" --out "$map_run" --poses gt \
+  --iterations-per-keyframe 5 --final-iterations 10 --threads 1 >"$work/map.txt" 2>"$work/map_stderr.txt" ||
+  { fail "map exited non-zero"; cat "$work/map_stderr.txt" >&2; }
+for file in gaussians.ply gaussians_semantic.ply trajectory.txt keyframes.txt timing.json \
+  metrics.json renders/rgb_0.png renders/depth_0.png renders/depth_0.exr renders/semantic_0.png \
+  renders/rgb_11.png; do
+  [ -f "$map_run/$file" ] || fail "map did not write $file"
+done
+[ "$(grep -vc '^#' "$map_run/trajectory.txt")" -eq 12 ] || fail "map: trajectory.txt does not hold 12 poses"
+# Gaussian.keyframeEvery defaults to 5: frames 0, 5 and 10.
+[ "$(grep -vc '^#' "$map_run/keyframes.txt")" -eq 3 ] || fail "map: keyframes.txt does not hold 3 poses"
+grep -q '"images": {' "$map_run/metrics.json" || fail "map: metrics.json has no image metrics"
+grep -q '"associated_poses": 12' "$map_run/metrics.json" || fail "map: not all poses evaluated"
+grep -q '"keyframes_mapped": 3' "$map_run/timing.json" || fail "map: timing.json keyframes"
+grep -q '"mapping_iterations": 25' "$map_run/timing.json" || fail "map: timing.json iterations (3 x 5 + 10)"
+grep -q '"peak_memory_mb"' "$map_run/timing.json" || fail "map: timing.json has no peak memory"
+grep -q "^map: 12 frames mapped, 3 keyframes" "$work/map.txt" || fail "map: summary line missing"
+grep -q "bytes per Gaussian" "$work/map.txt" || fail "map: summary has no bytes per Gaussian"
+grep -q "PSNR dB" "$work/map.txt" || fail "map: evaluation table missing"
+
+map_file_run=$work/map_file_run
+"$binary" map --config "$small/settings.yaml" --dataset "$small" --out "$map_file_run" \
+  --poses "$small/groundtruth.txt" --iterations-per-keyframe 2 --final-iterations 0 --threads 1 \
+  --no-eval --no-semantic --render-every 4 --max-frames 9 >"$work/map_file.txt" 2>&1 ||
+  { fail "map --poses FILE exited non-zero"; cat "$work/map_file.txt" >&2; }
+[ "$(grep -vc '^#' "$map_file_run/trajectory.txt")" -eq 9 ] || fail "map --poses FILE: trajectory.txt does not hold 9 poses"
+for file in rgb_0.png rgb_4.png rgb_8.png; do
+  [ -f "$map_file_run/renders/$file" ] || fail "map --render-every 4 did not write $file"
+done
+[ -f "$map_file_run/renders/rgb_1.png" ] && fail "map --render-every 4 wrote rgb_1.png"
+[ -f "$map_file_run/metrics.json" ] && fail "map --no-eval wrote metrics.json"
+
+expect_error "map with a missing poses file" "no-poses.txt" "$binary" map --config "$small/settings.yaml" \
+  --dataset "$small" --out "$work/map_bad" --poses "$work/no-poses.txt"
+awk '/^#/ { next } { $1 = $1 + 1000; print }' "$small/groundtruth.txt" >"$work/shifted.txt"
+expect_error "map with poses of another sequence" "shifted.txt" "$binary" map --config "$small/settings.yaml" \
+  --dataset "$small" --out "$work/map_bad" --poses "$work/shifted.txt"
+echo "not a folder" >"$work/map_out_file"
+expect_error "map into a regular file" "map_out_file" "$binary" map --config "$small/settings.yaml" \
+  --dataset "$small" --out "$work/map_out_file" --poses gt
+[ -e "$work/map_bad" ] && fail "map created its output folder before failing"
+
 # Bad input: one clear line and a non-zero exit, nothing written over.
 expect_error "missing dataset" "does-not-exist" "$binary" info --dataset "$work/does-not-exist"
 expect_error "missing config" "missing.yaml" "$binary" info --dataset "$data" --config "$work/missing.yaml"

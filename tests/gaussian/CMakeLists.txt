@@ -10,3 +10,12 @@ rgbds_test(rgbds_gaussian_tests
 rgbds_test(rgbds_gaussian_ply_tests
   SOURCES gaussian_ply_test.cc render_images_test.cc
   DEPS rgbds_gaussian OpenImageIO::OpenImageIO)
+# The mapping thread: its own executable, so that its concurrency checks can run alone (and under
+# a thread sanitizer build) without the long rasterizer suites.
+rgbds_test(rgbds_gaussian_mapping_thread_tests
+  SOURCES gaussian_mapping_thread_test.cc
+  DEPS rgbds_gaussian)
+# The mapper: its own executable (it also uses the synthetic sequence and the semantic metrics).
+rgbds_test(rgbds_gaussian_mapper_tests
+  SOURCES gaussian_mapper_test.cc
+  DEPS rgbds_gaussian rgbds_synth rgbds_eval)

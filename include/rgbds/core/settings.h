@@ -78,8 +78,31 @@ struct GaussianOptions {
   bool use_depth = true;         // Gaussian.useDepth: depth L1 term on/off
   bool use_semantic = true;      // Gaussian.useSemantic: semantic term on/off
   int sh_degree = 0;             // Gaussian.shDegree: colour SH degree 0..3
-  int iterations_per_keyframe = 50;  // Gaussian.iterationsPerKeyframe
-  int max_gaussians = 2000000;       // Gaussian.maxGaussians: capacity limit
+  // Gaussian.iterationsPerKeyframe: optimiser steps after each new keyframe while streaming.
+  int iterations_per_keyframe = 50;
+  // Gaussian.finalIterations: refinement steps over all keyframes after the last frame.
+  int final_iterations = 1000;
+  // Gaussian.maxGaussians: the Gaussian budget; densification stops and the least opaque are
+  // pruned beyond it, so memory stays bounded on long sequences.
+  int max_gaussians = 2000000;
+  // Gaussian.keyframeEvery: `map` takes every k-th frame as a keyframe (0 = only by motion).
+  int keyframe_every = 5;
+  // Gaussian.keyframeTranslation / keyframeRotation: `map` also takes a frame that moved this far
+  // (metres / degrees) from the last keyframe (0 = off).
+  double keyframe_translation = 0.0;
+  double keyframe_rotation = 0.0;
+  // Gaussian.seedStride: pixel stride of the seeding grid on a new keyframe (level 0 pixels).
+  int seed_stride = 2;
+  // Gaussian.coarseUsesPerLevel: a keyframe's first uses per pyramid level, coarsest first, before
+  // it is trained at full resolution (0 = always full resolution: pyramid off).
+  int coarse_uses_per_level = 3;
+  // Gaussian.densifyInterval: iterations between densify-and-prune passes (0 = never).
+  int densify_interval = 100;
+  // Gaussian.densifyGradient: mean view-space position gradient (per pixel) above which a
+  // Gaussian is cloned or split.
+  double densify_gradient = 0.0002;
+  // Gaussian.pruneOpacity: Gaussians less opaque than this are pruned.
+  double prune_opacity = 0.005;
 
   void Check() const;
 };

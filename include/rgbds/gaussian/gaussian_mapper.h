@@ -1,0 +1,210 @@
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <unordered_map>
+#include <vector>
+
+#include "rgbds/core/camera.h"
+#include "rgbds/core/pose.h"
+#include "rgbds/core/settings.h"
+#include "rgbds/gaussian/adam.h"
+#include "rgbds/gaussian/gaussian_model.h"
+#include "rgbds/gaussian/image_pyramid.h"
+#include "rgbds/gaussian/losses.h"
+#include "rgbds/gaussian/rasterizer.h"
+
+namespace rgbds {
+
+// Which keyframe and pyramid level each training iteration uses (multi-level pyramid training).
+//
+// Keyframe: with probability `recent_probability` one of the `recent_window` newest keyframes
+// (uniformly), otherwise the keyframe used least recently, so that every keyframe comes back
+// at a steady rate whatever the sequence length (the oldest are never starved).
+// Level: a keyframe's first `coarse_uses_per_level` uses are at the coarsest level L-1, the next
+// as many at L-2, and so on; from then on every use is at level 0 (full resolution). With
+// coarse_uses_per_level = 0 (or one level) every iteration is at full resolution: pyramid off.
+struct TrainingSchedule {
+  int recent_window = 3;
+  double recent_probability = 0.5;
+  int coarse_uses_per_level = 3;
+
+  void Check() const;  // throws rgbds::Error naming the field out of range
+};
+
+// Seeding of new Gaussians from a keyframe's RGB-D image (level 0).
+struct SeedingOptions {
+  int stride = 2;  // pixels of the seeding grid (every stride-th pixel of every stride-th row)
+  // A grid pixel is seeded where the current map does not explain it: its rendered alpha is below
+  // `alpha_threshold`, or its rendered mean depth differs from the measured depth by more than
+  // `depth_error_ratio` times the measured depth (in front of it or behind it).
+  float alpha_threshold = 0.5f;
+  float depth_error_ratio = 0.05f;
+  // Initial radius = radius_scale * stride * depth / f (f the mean focal length): the footprint
+  // of one grid cell at that depth, so neighbouring seeds overlap.
+  float radius_scale = 0.5f;
+  float initial_opacity = 0.9f;
+
+  void Check() const;
+};
+
+// Densify and prune (isotropic 3DGS rules), every `interval` iterations.
+//   clone  mean view-space gradient > gradient_threshold and radius <= split_radius: a copy at
+//          the same place (the optimiser then pulls the two apart)
+//   split  the same gradient and radius > split_radius: `split_children` children drawn from the
+//          Gaussian's own distribution, radius / split_shrink each, the parent removed
+//   prune  opacity < prune_opacity; radius > max_radius; not visible in any view over the last
+//          `visibility_window` iterations it could have been (its anchor's age counts)
+// The view-space gradient of a Gaussian is |dL/d mu| projected onto the image plane and converted
+// to pixels (times z / f), averaged over the iterations in which it was visible.
+struct DensifyOptions {
+  int interval = 100;  // 0 = never densify or prune
+  float gradient_threshold = 0.0002f;
+  float split_radius = 0.02f;  // metres
+  int split_children = 2;
+  float split_shrink = 1.6f;
+  float prune_opacity = 0.005f;
+  float max_radius = 0.5f;       // metres
+  int visibility_window = 1000;  // iterations
+  // Stop densifying when the model holds this many Gaussians; beyond it (after seeding) the
+  // least opaque are pruned down to it.
+  std::size_t max_gaussians = 2'000'000;
+
+  void Check() const;
+};
+
+struct GaussianMapperOptions {
+  int pyramid_levels = 3;
+  int sh_degree = 0;
+  TrainingSchedule schedule;
+  SeedingOptions seeding;
+  DensifyOptions densify;
+  TrainingLossOptions loss;
+  AdamOptions adam;
+  RasterizerOptions rasterizer;
+  std::uint64_t seed = 1;  // keyframe sampling and split draws
+  int threads = 0;         // OpenMP threads of every stage (0 = OpenMP's default)
+
+  // The mapping defaults with the settings' Gaussian.* keys applied.
+  static GaussianMapperOptions FromSettings(const GaussianOptions& settings);
+  void Check() const;
+};
+
+// Counters and the last loss, for progress lines and logs.
+struct GaussianMapperStats {
+  std::size_t keyframes = 0;
+  std::size_t gaussians = 0;
+  long long iterations = 0;
+  std::size_t seeded = 0;  // totals since construction
+  std::size_t cloned = 0;
+  std::size_t split = 0;
+  std::size_t pruned = 0;
+  TrainingLossTerms last_loss;           // of the last Step()
+  int last_level = 0;                    // pyramid level of the last Step()
+  double training_seconds = 0.0;         // wall time inside Step(), seeding and densification
+  std::size_t keyframe_image_bytes = 0;  // memory of the keyframes' pyramids
+};
+
+// GaussianMapping's algorithm, with no thread inside (see GaussianMappingThread for the thread):
+// keyframes with their image pyramids and poses, the Gaussian model, its optimiser and the
+// rasterizer. Every Gaussian is anchored to the keyframe that seeded it; moving a keyframe moves
+// its Gaussians rigidly. Not thread-safe: one thread at a time.
+class GaussianMapper {
+ public:
+  // `camera`: intrinsics of every keyframe's level-0 images.
+  GaussianMapper(const PinholeCamera& camera, const GaussianMapperOptions& options);
+  ~GaussianMapper();
+
+  const PinholeCamera& camera() const { return camera_; }
+  const GaussianMapperOptions& options() const { return options_; }
+
+  // Adds keyframe `id` (unique; any number) at camera-to-world pose T_world_cam, builds its
+  // pyramids and seeds Gaussians where the map does not yet explain its view. Returns the number
+  // of Gaussians seeded. Throws rgbds::Error for a duplicate id, images of the wrong size or
+  // type, or a non-finite pose.
+  std::size_t AddKeyframe(std::uint32_t id, const Pose& T_world_cam,
+                          const ImagePyramidInput& images);
+
+  // Moves keyframe `id` to T_world_cam, and every Gaussian anchored to it by the same rigid
+  // correction C = T_new T_old^-1 (positions only: the Gaussians are isotropic, and SH bands
+  // above degree 0 are not rotated, which is exact for the default degree 0). Throws for an
+  // unknown id.
+  void UpdateKeyframePose(std::uint32_t id, const Pose& T_world_cam);
+
+  bool HasKeyframe(std::uint32_t id) const;
+  Pose KeyframePose(std::uint32_t id) const;       // throws for an unknown id
+  long long KeyframeUses(std::uint32_t id) const;  // training iterations on it so far
+
+  // One training iteration: pick a keyframe and level, render, loss, backward, Adam; densify and
+  // prune when due. Returns the loss of this iteration. Throws rgbds::Error when there is no
+  // keyframe.
+  TrainingLossTerms Step();
+  // `iterations` Step()s (none when there is no keyframe yet).
+  void Train(int iterations);
+  // One iteration on a given keyframe and level (benchmarks and tests; Step() picks its own).
+  TrainingLossTerms StepOn(std::uint32_t id, int level);
+
+  // Renders the map at any camera and camera-to-world pose.
+  void Render(const PinholeCamera& camera, const Pose& T_world_cam, RenderOutput* output);
+
+  // Writes gaussians.ply and gaussians_semantic.ply into `folder` (created if missing).
+  void Export(const std::filesystem::path& folder) const;
+
+  const GaussianModel& model() const { return model_; }
+  GaussianMapperStats stats() const;
+
+ private:
+  struct Keyframe {
+    std::uint32_t id = 0;
+    Pose T_world_cam;
+    ImagePyramid pyramid;
+    long long uses = 0;        // training iterations it was picked for
+    long long last_used = -1;  // iteration of its last use
+    long long added_at = 0;    // iteration count when it was added
+  };
+
+  Keyframe& FindKeyframe(std::uint32_t id);
+  const Keyframe& FindKeyframe(std::uint32_t id) const;
+  std::size_t PickKeyframe();
+  int LevelFor(const Keyframe& keyframe) const;
+  TrainingLossTerms TrainOn(Keyframe& keyframe, int level);
+  std::size_t Seed(const Keyframe& keyframe);
+  void AccumulateDensifyStatistics(const RenderView& view);
+  void DensifyAndPrune();
+  // Removes the `count` least opaque Gaussians (making room under the budget).
+  void PruneLeastOpaque(std::size_t count);
+  // Model, optimiser moments and densification statistics together; returns the first new row.
+  std::size_t AppendAll(std::size_t count);
+  void CompactAll(const std::vector<bool>& keep);
+
+  PinholeCamera camera_;
+  GaussianMapperOptions options_;
+  GaussianModel model_;
+  AdamOptimizer optimizer_;
+  std::unique_ptr<Rasterizer> rasterizer_;
+  // The loss with the terms a keyframe's images allow: index bit 0 = depth, bit 1 = semantic
+  // (each also subject to options_.loss).
+  std::array<std::unique_ptr<TrainingLoss>, 4> losses_;
+  std::vector<Keyframe> keyframes_;  // in insertion order
+  std::unordered_map<std::uint32_t, std::size_t> keyframe_index_;
+  std::mt19937_64 random_;
+
+  // Per-Gaussian densification statistics, rows like the model's.
+  std::vector<float> gradient_sum_;  // sum of view-space gradient norms while visible
+  std::vector<std::uint32_t> visible_count_;
+  std::vector<long long> last_visible_;  // iteration it was last visible (creation counts)
+
+  // Reused buffers.
+  RenderOutput render_;
+  RenderOutputGradients output_gradients_;
+  GaussianGradients gradients_;
+
+  long long iterations_ = 0;
+  GaussianMapperStats counters_;
+};
+
+}  // namespace rgbds

@@ -1,0 +1,533 @@
+#include "rgbds/gaussian/gaussian_mapper.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "rgbds/core/error.h"
+#include "rgbds/core/logging.h"
+#include "rgbds/gaussian/gaussian_ply.h"
+
+namespace rgbds {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+float Logit(float p) { return std::log(p / (1.0f - p)); }
+
+bool IsFinitePose(const Pose& pose) { return pose.matrix().allFinite(); }
+
+// Copies row `from` of every per-Gaussian array of `model` to row `to`.
+void CopyGaussian(GaussianModel& model, std::size_t from, std::size_t to) {
+  model.position_x[to] = model.position_x[from];
+  model.position_y[to] = model.position_y[from];
+  model.position_z[to] = model.position_z[from];
+  model.log_radius[to] = model.log_radius[from];
+  model.opacity_logit[to] = model.opacity_logit[from];
+  for (int c = 0; c < 3; ++c) {
+    model.sh_dc[3 * to + c] = model.sh_dc[3 * from + c];
+    model.semantic[3 * to + c] = model.semantic[3 * from + c];
+  }
+  const std::size_t rest = 3 * static_cast<std::size_t>(model.sh_coefficients() - 1);
+  std::copy_n(model.sh_rest.begin() + from * rest, rest, model.sh_rest.begin() + to * rest);
+  model.anchor_keyframe[to] = model.anchor_keyframe[from];
+}
+
+}  // namespace
+
+void TrainingSchedule::Check() const {
+  RGBDS_CHECK(recent_window >= 1, "training schedule: recent_window is {}, expected at least 1",
+              recent_window);
+  RGBDS_CHECK(recent_probability >= 0.0 && recent_probability <= 1.0,
+              "training schedule: recent_probability is {}, expected a probability in [0, 1]",
+              recent_probability);
+  RGBDS_CHECK(coarse_uses_per_level >= 0,
+              "training schedule: coarse_uses_per_level is {}, expected a non-negative count",
+              coarse_uses_per_level);
+}
+
+void SeedingOptions::Check() const {
+  RGBDS_CHECK(stride >= 1, "seeding: stride is {}, expected at least 1 pixel", stride);
+  RGBDS_CHECK(alpha_threshold >= 0.0f && alpha_threshold <= 1.0f,
+              "seeding: alpha_threshold is {}, expected [0, 1]", alpha_threshold);
+  RGBDS_CHECK(depth_error_ratio > 0.0f, "seeding: depth_error_ratio is {}, expected > 0",
+              depth_error_ratio);
+  RGBDS_CHECK(radius_scale > 0.0f, "seeding: radius_scale is {}, expected > 0", radius_scale);
+  RGBDS_CHECK(initial_opacity > 0.0f && initial_opacity < 1.0f,
+              "seeding: initial_opacity is {}, expected (0, 1)", initial_opacity);
+}
+
+void DensifyOptions::Check() const {
+  RGBDS_CHECK(interval >= 0, "densify: interval is {}, expected >= 0", interval);
+  RGBDS_CHECK(gradient_threshold > 0.0f, "densify: gradient_threshold is {}, expected > 0",
+              gradient_threshold);
+  RGBDS_CHECK(split_radius > 0.0f, "densify: split_radius is {}, expected > 0", split_radius);
+  RGBDS_CHECK(split_children >= 2 && split_children <= 8,
+              "densify: split_children is {}, expected 2 to 8", split_children);
+  RGBDS_CHECK(split_shrink > 1.0f, "densify: split_shrink is {}, expected > 1", split_shrink);
+  RGBDS_CHECK(prune_opacity >= 0.0f && prune_opacity < 1.0f,
+              "densify: prune_opacity is {}, expected [0, 1)", prune_opacity);
+  RGBDS_CHECK(max_radius > 0.0f, "densify: max_radius is {}, expected > 0", max_radius);
+  RGBDS_CHECK(visibility_window >= 1, "densify: visibility_window is {}, expected >= 1",
+              visibility_window);
+  RGBDS_CHECK(max_gaussians >= 1, "densify: max_gaussians is {}, expected >= 1", max_gaussians);
+}
+
+GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions& settings) {
+  settings.Check();
+  GaussianMapperOptions options;
+  options.pyramid_levels = settings.pyramid_levels;
+  options.sh_degree = settings.sh_degree;
+  options.schedule.coarse_uses_per_level = settings.coarse_uses_per_level;
+  options.seeding.stride = settings.seed_stride;
+  options.densify.interval = settings.densify_interval;
+  options.densify.gradient_threshold = static_cast<float>(settings.densify_gradient);
+  options.densify.prune_opacity = static_cast<float>(settings.prune_opacity);
+  options.densify.max_gaussians = static_cast<std::size_t>(settings.max_gaussians);
+  options.loss.rgb_ssim_lambda = static_cast<float>(settings.lambda_rgb);
+  options.loss.semantic_ssim_lambda = static_cast<float>(settings.lambda_semantic);
+  options.loss.use_depth = settings.use_depth;
+  options.loss.use_semantic = settings.use_semantic;
+  return options;
+}
+
+void GaussianMapperOptions::Check() const {
+  RGBDS_CHECK(pyramid_levels >= 1 && pyramid_levels <= 8,
+              "mapper: pyramid_levels is {}, expected 1 to 8", pyramid_levels);
+  RGBDS_CHECK(sh_degree >= 0 && sh_degree <= 3, "mapper: sh_degree is {}, expected 0 to 3",
+              sh_degree);
+  RGBDS_CHECK(threads >= 0, "mapper: threads is {}, expected >= 0 (0 = all)", threads);
+  schedule.Check();
+  seeding.Check();
+  densify.Check();
+  loss.Check();
+  adam.Check();
+  rasterizer.Check();
+}
+
+namespace {
+
+GaussianMapperOptions WithThreads(GaussianMapperOptions options) {
+  options.Check();
+  if (options.threads > 0) {
+    if (options.rasterizer.threads == 0) options.rasterizer.threads = options.threads;
+    if (options.loss.threads == 0) options.loss.threads = options.threads;
+    if (options.adam.threads == 0) options.adam.threads = options.threads;
+  }
+  return options;
+}
+
+}  // namespace
+
+GaussianMapper::GaussianMapper(const PinholeCamera& camera, const GaussianMapperOptions& options)
+    : camera_(camera),
+      options_(WithThreads(options)),
+      // The model's hard limit is twice the budget: a densify pass appends the children before it
+      // removes their parents; the mapper itself keeps the size within the budget.
+      model_(options_.sh_degree, 2 * options_.densify.max_gaussians),
+      optimizer_(options_.adam, model_),
+      rasterizer_(MakeCpuRasterizer(options_.rasterizer)),
+      random_(options_.seed) {
+  camera_.Check("Gaussian mapper camera");
+  for (int variant = 0; variant < 4; ++variant) {
+    TrainingLossOptions loss = options_.loss;
+    loss.use_depth = loss.use_depth && (variant & 1) != 0;
+    loss.use_semantic = loss.use_semantic && (variant & 2) != 0;
+    losses_[variant] = std::make_unique<TrainingLoss>(loss);
+  }
+}
+
+GaussianMapper::~GaussianMapper() = default;
+
+GaussianMapper::Keyframe& GaussianMapper::FindKeyframe(std::uint32_t id) {
+  const auto found = keyframe_index_.find(id);
+  RGBDS_CHECK(found != keyframe_index_.end(), "Gaussian mapper: unknown keyframe id {}", id);
+  return keyframes_[found->second];
+}
+
+const GaussianMapper::Keyframe& GaussianMapper::FindKeyframe(std::uint32_t id) const {
+  const auto found = keyframe_index_.find(id);
+  RGBDS_CHECK(found != keyframe_index_.end(), "Gaussian mapper: unknown keyframe id {}", id);
+  return keyframes_[found->second];
+}
+
+bool GaussianMapper::HasKeyframe(std::uint32_t id) const { return keyframe_index_.count(id) != 0; }
+
+Pose GaussianMapper::KeyframePose(std::uint32_t id) const { return FindKeyframe(id).T_world_cam; }
+
+long long GaussianMapper::KeyframeUses(std::uint32_t id) const { return FindKeyframe(id).uses; }
+
+std::size_t GaussianMapper::AddKeyframe(std::uint32_t id, const Pose& T_world_cam,
+                                        const ImagePyramidInput& images) {
+  RGBDS_CHECK(!HasKeyframe(id), "Gaussian mapper: keyframe id {} was already added", id);
+  RGBDS_CHECK(IsFinitePose(T_world_cam) && IsValidRigidTransform(T_world_cam.matrix(), 1e-3),
+              "Gaussian mapper: pose of keyframe {} is not a finite rigid transform", id);
+  const Clock::time_point start = Clock::now();
+  Keyframe keyframe;
+  keyframe.id = id;
+  keyframe.T_world_cam = T_world_cam;
+  ImagePyramidOptions pyramid_options;
+  pyramid_options.levels = options_.pyramid_levels;
+  keyframe.pyramid = ImagePyramid::Build(camera_, images, pyramid_options);
+  keyframe.added_at = iterations_;
+  keyframes_.push_back(std::move(keyframe));
+  keyframe_index_[id] = keyframes_.size() - 1;
+  const std::size_t seeded = Seed(keyframes_.back());
+  counters_.seeded += seeded;
+  counters_.training_seconds += SecondsSince(start);
+  return seeded;
+}
+
+std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
+  const ImagePyramidLevel& level = keyframe.pyramid.level(0);
+  if (level.depth.empty()) return 0;
+  const PinholeCamera& camera = level.camera;
+  const int stride = options_.seeding.stride;
+  const int width = camera.width();
+  const int height = camera.height();
+
+  // What the map already explains, seen from this keyframe.
+  const bool have_map = model_.size() > 0;
+  if (have_map) {
+    RenderView view{camera, keyframe.T_world_cam.inverse()};
+    rasterizer_->Forward(model_, view, &render_);
+  }
+
+  struct Candidate {
+    int u, v;
+    float depth;
+  };
+  std::vector<Candidate> candidates;
+  candidates.reserve(static_cast<std::size_t>(width / stride + 1) * (height / stride + 1));
+  const int offset = stride / 2;
+  for (int v = offset; v < height; v += stride) {
+    for (int u = offset; u < width; u += stride) {
+      const float depth = level.depth.at(0, v, u);
+      if (!(depth > 0.0f) || !std::isfinite(depth)) continue;
+      if (have_map) {
+        const float alpha = render_.alpha.at(0, v, u);
+        if (alpha >= options_.seeding.alpha_threshold) {
+          const float rendered_depth = render_.depth.at(0, v, u) / alpha;
+          if (std::abs(rendered_depth - depth) <= options_.seeding.depth_error_ratio * depth) {
+            continue;
+          }
+        }
+      }
+      candidates.push_back({u, v, depth});
+    }
+  }
+  if (candidates.empty()) return 0;
+
+  std::size_t count = candidates.size();
+  const std::size_t budget = options_.densify.max_gaussians;
+  if (count > budget) count = budget;
+  if (model_.size() + count > budget) PruneLeastOpaque(model_.size() + count - budget);
+  if (count < candidates.size()) {
+    // More seeds than the whole budget: keep an even subset.
+    std::vector<Candidate> subset;
+    subset.reserve(count);
+    for (std::size_t k = 0; k < count; ++k)
+      subset.push_back(candidates[k * candidates.size() / count]);
+    candidates.swap(subset);
+  }
+
+  const std::size_t first = AppendAll(count);
+  const double focal = 0.5 * (camera.fx() + camera.fy());
+  const float radius_per_metre = static_cast<float>(options_.seeding.radius_scale * stride / focal);
+  const float opacity_logit = Logit(options_.seeding.initial_opacity);
+  const bool have_semantic = !level.semantic.empty();
+  for (std::size_t k = 0; k < count; ++k) {
+    const Candidate& candidate = candidates[k];
+    const std::size_t i = first + k;
+    const Eigen::Vector3d p_cam =
+        camera.BackProject(Eigen::Vector2d(candidate.u, candidate.v), candidate.depth);
+    const Eigen::Vector3d p_world = keyframe.T_world_cam * p_cam;
+    model_.position_x[i] = static_cast<float>(p_world.x());
+    model_.position_y[i] = static_cast<float>(p_world.y());
+    model_.position_z[i] = static_cast<float>(p_world.z());
+    model_.log_radius[i] = std::log(radius_per_metre * candidate.depth);
+    model_.opacity_logit[i] = opacity_logit;
+    for (int c = 0; c < 3; ++c) {
+      model_.sh_dc[3 * i + c] = (level.rgb.at(c, candidate.v, candidate.u) - 0.5f) / kShC0;
+      model_.semantic[3 * i + c] =
+          have_semantic ? level.semantic.at(c, candidate.v, candidate.u) : 0.0f;
+    }
+    model_.anchor_keyframe[i] = keyframe.id;
+  }
+  return count;
+}
+
+void GaussianMapper::UpdateKeyframePose(std::uint32_t id, const Pose& T_world_cam) {
+  RGBDS_CHECK(IsFinitePose(T_world_cam) && IsValidRigidTransform(T_world_cam.matrix(), 1e-3),
+              "Gaussian mapper: new pose of keyframe {} is not a finite rigid transform", id);
+  Keyframe& keyframe = FindKeyframe(id);
+  const Pose correction = T_world_cam * keyframe.T_world_cam.inverse();
+  keyframe.T_world_cam = T_world_cam;
+  const Eigen::Matrix3d rotation = correction.linear();
+  const Eigen::Vector3d translation = correction.translation();
+  for (std::size_t i = 0; i < model_.size(); ++i) {
+    if (model_.anchor_keyframe[i] != id) continue;
+    const Eigen::Vector3d p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
+    const Eigen::Vector3d moved = rotation * p + translation;
+    model_.position_x[i] = static_cast<float>(moved.x());
+    model_.position_y[i] = static_cast<float>(moved.y());
+    model_.position_z[i] = static_cast<float>(moved.z());
+  }
+}
+
+std::size_t GaussianMapper::PickKeyframe() {
+  const std::size_t count = keyframes_.size();
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  if (unit(random_) < options_.schedule.recent_probability) {
+    const std::size_t window =
+        std::min<std::size_t>(count, static_cast<std::size_t>(options_.schedule.recent_window));
+    std::uniform_int_distribution<std::size_t> pick(count - window, count - 1);
+    return pick(random_);
+  }
+  // The keyframe used least recently (never-used ones first, the oldest of equals first).
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < count; ++k) {
+    if (keyframes_[k].last_used < keyframes_[best].last_used) best = k;
+  }
+  return best;
+}
+
+int GaussianMapper::LevelFor(const Keyframe& keyframe) const {
+  const int per_level = options_.schedule.coarse_uses_per_level;
+  const int levels = keyframe.pyramid.levels();
+  if (per_level == 0 || levels <= 1) return 0;
+  const long long coarse_steps = keyframe.uses / per_level;
+  return static_cast<int>(std::max<long long>(0, levels - 1 - coarse_steps));
+}
+
+TrainingLossTerms GaussianMapper::Step() {
+  RGBDS_CHECK(!keyframes_.empty(), "Gaussian mapper: cannot train before the first keyframe");
+  Keyframe& keyframe = keyframes_[PickKeyframe()];
+  return TrainOn(keyframe, LevelFor(keyframe));
+}
+
+void GaussianMapper::Train(int iterations) {
+  if (keyframes_.empty()) return;
+  for (int k = 0; k < iterations; ++k) Step();
+}
+
+TrainingLossTerms GaussianMapper::StepOn(std::uint32_t id, int level) {
+  Keyframe& keyframe = FindKeyframe(id);
+  RGBDS_CHECK(level >= 0 && level < keyframe.pyramid.levels(),
+              "Gaussian mapper: level {} is outside the pyramid's 0 to {}", level,
+              keyframe.pyramid.levels() - 1);
+  return TrainOn(keyframe, level);
+}
+
+TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
+  const Clock::time_point start = Clock::now();
+  const ImagePyramidLevel& level = keyframe.pyramid.level(level_index);
+  const RenderView view{level.camera, keyframe.T_world_cam.inverse()};
+  TrainingLossTerms terms;
+  if (model_.size() > 0) {
+    rasterizer_->Forward(model_, view, &render_);
+    const int variant = (level.depth.empty() ? 0 : 1) | (level.semantic.empty() ? 0 : 2);
+    terms = losses_[variant]->Evaluate(render_, level.rgb, level.depth, level.semantic,
+                                       &output_gradients_);
+    gradients_.ResetFor(model_);
+    rasterizer_->Backward(model_, view, render_, output_gradients_, &gradients_);
+    AccumulateDensifyStatistics(view);
+    optimizer_.Step(&model_, gradients_);
+  }
+  ++keyframe.uses;
+  keyframe.last_used = iterations_;
+  ++iterations_;
+  counters_.last_loss = terms;
+  counters_.last_level = level_index;
+  if (options_.densify.interval > 0 && iterations_ % options_.densify.interval == 0) {
+    DensifyAndPrune();
+  }
+  counters_.training_seconds += SecondsSince(start);
+  return terms;
+}
+
+void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
+  // View-space gradient in 3DGS's units: the gradient with respect to the projected mean in
+  // normalised device coordinates, |dL/du| W/2 and |dL/dv| H/2. The rasterizer gives dL/d mu in
+  // world coordinates; its component parallel to the image plane, times z / f, is the pixel
+  // gradient (the projection's Jacobian at the mean is f / z along x and y).
+  const Eigen::Matrix3f rotation = view.T_cam_world.linear().cast<float>();
+  const Eigen::Vector3f translation = view.T_cam_world.translation().cast<float>();
+  const float half_width = 0.5f * static_cast<float>(view.camera.width());
+  const float half_height = 0.5f * static_cast<float>(view.camera.height());
+  const float inverse_fx = 1.0f / static_cast<float>(view.camera.fx());
+  const float inverse_fy = 1.0f / static_cast<float>(view.camera.fy());
+  const std::size_t count = model_.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    // A Gaussian that composited anywhere has a non-zero opacity gradient.
+    if (gradients_.opacity_logit[i] == 0.0f) continue;
+    const Eigen::Vector3f p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
+    const float z = (rotation.row(2).dot(p)) + translation.z();
+    const Eigen::Vector3f g_world(gradients_.position_x[i], gradients_.position_y[i],
+                                  gradients_.position_z[i]);
+    const Eigen::Vector3f g_cam = rotation * g_world;
+    const float gu = g_cam.x() * z * inverse_fx * half_width;
+    const float gv = g_cam.y() * z * inverse_fy * half_height;
+    gradient_sum_[i] += std::sqrt(gu * gu + gv * gv);
+    ++visible_count_[i];
+    last_visible_[i] = iterations_;
+  }
+}
+
+void GaussianMapper::DensifyAndPrune() {
+  const DensifyOptions& densify = options_.densify;
+  const std::size_t count = model_.size();
+  if (count == 0) return;
+
+  // Prune first, so clones and splits are taken from the Gaussians that stay.
+  std::vector<bool> keep(count, true);
+  const float prune_logit = densify.prune_opacity > 0.0f ? Logit(densify.prune_opacity)
+                                                         : -std::numeric_limits<float>::infinity();
+  const float max_log_radius = std::log(densify.max_radius);
+  std::size_t pruned = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    const bool transparent = model_.opacity_logit[i] < prune_logit;
+    const bool oversized = model_.log_radius[i] > max_log_radius;
+    const bool unseen = iterations_ - last_visible_[i] > densify.visibility_window;
+    if (transparent || oversized || unseen) {
+      keep[i] = false;
+      ++pruned;
+    }
+  }
+
+  // Candidates for densification among the kept ones.
+  const float split_log_radius = std::log(densify.split_radius);
+  std::vector<std::size_t> clones;
+  std::vector<std::size_t> splits;
+  for (std::size_t i = 0; i < count; ++i) {
+    if (!keep[i] || visible_count_[i] == 0) continue;
+    const float mean_gradient = gradient_sum_[i] / static_cast<float>(visible_count_[i]);
+    if (mean_gradient <= densify.gradient_threshold) continue;
+    if (model_.log_radius[i] <= split_log_radius) {
+      clones.push_back(i);
+    } else {
+      splits.push_back(i);
+    }
+  }
+  // Respect the budget: the Gaussians with the largest gradients first would be ideal; keeping the
+  // lists in index order and truncating is simpler and the budget is a safety limit.
+  const std::size_t children = static_cast<std::size_t>(densify.split_children);
+  const std::size_t kept = count - pruned;
+  std::size_t room = densify.max_gaussians > kept ? densify.max_gaussians - kept : 0;
+  if (clones.size() > room) clones.resize(room);
+  room -= clones.size();
+  // A split replaces one Gaussian by `children`: it needs children - 1 rows of room.
+  const std::size_t max_splits = room / (children - 1);
+  if (splits.size() > max_splits) splits.resize(max_splits);
+
+  // New rows are appended before compaction so that row indices stay valid while copying.
+  const std::size_t added = clones.size() + children * splits.size();
+  std::size_t row = added > 0 ? AppendAll(added) : count;
+  for (const std::size_t i : clones) CopyGaussian(model_, i, row++);
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  const float log_shrink = std::log(densify.split_shrink);
+  for (const std::size_t i : splits) {
+    const float radius = std::exp(model_.log_radius[i]);
+    for (std::size_t c = 0; c < children; ++c) {
+      CopyGaussian(model_, i, row);
+      model_.position_x[row] += radius * normal(random_);
+      model_.position_y[row] += radius * normal(random_);
+      model_.position_z[row] += radius * normal(random_);
+      model_.log_radius[row] -= log_shrink;
+      ++row;
+    }
+    keep[i] = false;
+  }
+  keep.resize(model_.size(), true);
+  CompactAll(keep);
+  counters_.cloned += clones.size();
+  counters_.split += splits.size();
+  counters_.pruned += pruned;
+
+  // Statistics restart after every pass (3DGS resets its accumulators when it densifies).
+  std::fill(gradient_sum_.begin(), gradient_sum_.end(), 0.0f);
+  std::fill(visible_count_.begin(), visible_count_.end(), 0u);
+}
+
+void GaussianMapper::PruneLeastOpaque(std::size_t count) {
+  if (count == 0) return;
+  count = std::min(count, model_.size());
+  std::vector<std::size_t> order(model_.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(count - 1),
+                   order.end(), [this](std::size_t a, std::size_t b) {
+                     return model_.opacity_logit[a] < model_.opacity_logit[b] ||
+                            (model_.opacity_logit[a] == model_.opacity_logit[b] && a < b);
+                   });
+  std::vector<bool> keep(model_.size(), true);
+  for (std::size_t k = 0; k < count; ++k) keep[order[k]] = false;
+  CompactAll(keep);
+  counters_.pruned += count;
+}
+
+std::size_t GaussianMapper::AppendAll(std::size_t count) {
+  const std::size_t first = model_.Append(count);
+  optimizer_.Append(count);
+  gradient_sum_.resize(model_.size(), 0.0f);
+  visible_count_.resize(model_.size(), 0u);
+  last_visible_.resize(model_.size(), iterations_);
+  return first;
+}
+
+void GaussianMapper::CompactAll(const std::vector<bool>& keep) {
+  model_.Compact(keep);
+  optimizer_.Compact(keep);
+  std::size_t write = 0;
+  for (std::size_t i = 0; i < keep.size(); ++i) {
+    if (!keep[i]) continue;
+    gradient_sum_[write] = gradient_sum_[i];
+    visible_count_[write] = visible_count_[i];
+    last_visible_[write] = last_visible_[i];
+    ++write;
+  }
+  gradient_sum_.resize(write);
+  visible_count_.resize(write);
+  last_visible_.resize(write);
+}
+
+void GaussianMapper::Render(const PinholeCamera& camera, const Pose& T_world_cam,
+                            RenderOutput* output) {
+  RGBDS_CHECK(IsFinitePose(T_world_cam), "Gaussian mapper: render pose is not finite");
+  const RenderView view{camera, T_world_cam.inverse()};
+  rasterizer_->Forward(model_, view, output);
+}
+
+void GaussianMapper::Export(const std::filesystem::path& folder) const {
+  std::error_code error;
+  std::filesystem::create_directories(folder, error);
+  RGBDS_CHECK(!error && std::filesystem::is_directory(folder), "cannot create map folder {} ({})",
+              folder.string(), error ? error.message() : "a file of that name exists");
+  WriteGaussianPly(folder / "gaussians.ply", model_);
+  WriteSemanticGaussianPly(folder / "gaussians_semantic.ply", model_);
+}
+
+GaussianMapperStats GaussianMapper::stats() const {
+  GaussianMapperStats stats = counters_;
+  stats.keyframes = keyframes_.size();
+  stats.gaussians = model_.size();
+  stats.iterations = iterations_;
+  std::size_t bytes = 0;
+  for (const Keyframe& keyframe : keyframes_) {
+    for (int l = 0; l < keyframe.pyramid.levels(); ++l) {
+      const ImagePyramidLevel& level = keyframe.pyramid.level(l);
+      bytes += sizeof(float) *
+                   (level.rgb.data.size() + level.depth.data.size() + level.semantic.data.size()) +
+               level.semantic_ids.total() * level.semantic_ids.elemSize();
+    }
+  }
+  stats.keyframe_image_bytes = bytes;
+  return stats;
+}
+
+}  // namespace rgbds

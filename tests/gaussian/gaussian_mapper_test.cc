@@ -1,0 +1,376 @@
+// GaussianMapper: seeding, anchored pose updates, the coarse-to-fine schedule, densify/prune and
+// the budget, training, export, and the fusion of noisy semantic labels over views.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include <opencv2/imgproc.hpp>
+
+#include "rgbds/core/error.h"
+#include "rgbds/eval/image_metrics.h"
+#include "rgbds/eval/semantic_metrics.h"
+#include "rgbds/gaussian/gaussian_mapper.h"
+#include "rgbds/gaussian/gaussian_ply.h"
+#include "rgbds/gaussian/render_images.h"
+#include "rgbds/io/dataset.h"
+#include "rgbds/synth/synthetic_sequence.h"
+
+namespace rgbds {
+namespace {
+
+constexpr int kWidth = 64;
+constexpr int kHeight = 48;
+const PinholeCamera kCamera(kWidth, kHeight, 48.0, 48.0, 31.5, 23.5);
+
+// A textured fronto-parallel plane at `depth` metres: smooth colour ramps plus a checkerboard of
+// 8-pixel squares, semantic colour red on the left half and blue on the right.
+// With `slope` > 0 the depth grows by `slope` metres per pixel in row-major order (no two pixels
+// at the same depth).
+ImagePyramidInput PlaneImages(float depth, float slope = 0.0f) {
+  ImagePyramidInput images;
+  images.rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
+  images.depth = cv::Mat(kHeight, kWidth, CV_32FC1, cv::Scalar(depth));
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) images.depth.at<float>(v, u) += slope * (v * kWidth + u);
+  }
+  images.semantic_rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) {
+      const bool dark = ((u / 8) + (v / 8)) % 2 == 0;
+      images.rgb.at<cv::Vec3b>(v, u) =
+          cv::Vec3b(static_cast<std::uint8_t>(40 + 3 * u), static_cast<std::uint8_t>(40 + 4 * v),
+                    static_cast<std::uint8_t>(dark ? 40 : 200));
+      images.semantic_rgb.at<cv::Vec3b>(v, u) =
+          u < kWidth / 2 ? cv::Vec3b(255, 0, 0) : cv::Vec3b(0, 0, 255);
+    }
+  }
+  return images;
+}
+
+GaussianMapperOptions TestOptions() {
+  GaussianMapperOptions options;
+  options.threads = 1;
+  options.seeding.stride = 4;
+  options.densify.interval = 0;
+  return options;
+}
+
+double Psnr(const RenderOutput& render, const cv::Mat& rgb) {
+  return ComputePsnr(ToRgb8(render.rgb), rgb).psnr_db;
+}
+
+TEST(GaussianMapper, SeedsEveryGridPixelWithValidDepthOnTheFirstKeyframe) {
+  GaussianMapper mapper(kCamera, TestOptions());
+  ImagePyramidInput images = PlaneImages(2.0f);
+  // A hole of 8 x 8 pixels without depth: its 2 x 2 grid pixels get no Gaussian.
+  images.depth(cv::Rect(16, 16, 8, 8)).setTo(0.0f);
+  const std::size_t seeded = mapper.AddKeyframe(7, Pose::Identity(), images);
+  EXPECT_EQ(seeded, (kWidth / 4) * (kHeight / 4) - 4u);
+  const GaussianModel& model = mapper.model();
+  ASSERT_EQ(model.size(), seeded);
+  // Row-major grid from pixel (2, 2): Gaussian 0 is pixel (2, 2), Gaussian 1 pixel (6, 2).
+  const Eigen::Vector3d expected = kCamera.BackProject(Eigen::Vector2d(6, 2), 2.0);
+  EXPECT_NEAR(model.position_x[1], expected.x(), 1e-6);
+  EXPECT_NEAR(model.position_y[1], expected.y(), 1e-6);
+  EXPECT_NEAR(model.position_z[1], 2.0, 1e-6);
+  // One grid cell's footprint: radius_scale * stride * z / f = 0.5 * 4 * 2 / 48.
+  EXPECT_NEAR(std::exp(model.log_radius[1]), 0.5 * 4 * 2.0 / 48.0, 1e-6);
+  const cv::Vec3b colour = images.rgb.at<cv::Vec3b>(2, 6);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(0.5f + kShC0 * model.sh_dc[3 + c], colour[c] / 255.0f, 1e-5);
+  }
+  EXPECT_FLOAT_EQ(model.semantic[3 + 0], 1.0f);  // left half: red
+  EXPECT_FLOAT_EQ(model.semantic[3 + 2], 0.0f);
+  for (std::uint32_t anchor : model.anchor_keyframe) EXPECT_EQ(anchor, 7u);
+}
+
+TEST(GaussianMapper, SeedsOnlyWhereTheMapDoesNotExplainTheView) {
+  GaussianMapper mapper(kCamera, TestOptions());
+  const std::size_t first = mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  // The same view again: every grid pixel is covered at the right depth.
+  EXPECT_LT(mapper.AddKeyframe(1, Pose::Identity(), PlaneImages(2.0f)), first / 20);
+  // An object 0.5 m in front of the plane on the right half: only that half is new.
+  ImagePyramidInput closer = PlaneImages(2.0f);
+  closer.depth(cv::Rect(kWidth / 2, 0, kWidth / 2, kHeight)).setTo(1.5f);
+  const std::size_t seeded = mapper.AddKeyframe(2, Pose::Identity(), closer);
+  EXPECT_GE(seeded, first / 2 - first / 10);
+  EXPECT_LE(seeded, first / 2 + first / 10);
+}
+
+TEST(GaussianMapper, PoseUpdateMovesTheAnchoredGaussiansRigidly) {
+  GaussianMapper mapper(kCamera, TestOptions());
+  const Pose pose_a = Pose::Identity();
+  const Pose pose_b = MakePose(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY())),
+                               Eigen::Vector3d(1.0, 0.0, 0.5));
+  mapper.AddKeyframe(10, pose_a, PlaneImages(2.0f));
+  mapper.AddKeyframe(11, pose_b, PlaneImages(1.0f));
+  const GaussianModel before = mapper.model();
+  RenderOutput render_before;
+  mapper.Render(kCamera, pose_a, &render_before);
+
+  // Loop closing moves keyframe 10 by a rotation about z and a translation.
+  const Pose correction = MakePose(
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d(0.3, 0.2, 1.0).normalized())),
+      Eigen::Vector3d(0.1, -0.2, 0.05));
+  mapper.UpdateKeyframePose(10, correction * pose_a);
+  EXPECT_TRUE(mapper.KeyframePose(10).isApprox(correction * pose_a));
+  const GaussianModel& after = mapper.model();
+  ASSERT_EQ(after.size(), before.size());
+  std::size_t moved = 0;
+  for (std::size_t i = 0; i < after.size(); ++i) {
+    const Eigen::Vector3d p(before.position_x[i], before.position_y[i], before.position_z[i]);
+    const Eigen::Vector3d expected = before.anchor_keyframe[i] == 10 ? correction * p : p;
+    EXPECT_NEAR(after.position_x[i], expected.x(), 1e-5);
+    EXPECT_NEAR(after.position_y[i], expected.y(), 1e-5);
+    EXPECT_NEAR(after.position_z[i], expected.z(), 1e-5);
+    moved += before.anchor_keyframe[i] == 10;
+    EXPECT_EQ(after.log_radius[i], before.log_radius[i]);
+  }
+  EXPECT_GT(moved, 0u);
+  EXPECT_LT(moved, after.size());
+
+  // Keyframe 10's Gaussians seen from its corrected pose look as they did from the old one; the
+  // other keyframe's Gaussians do not move, so render a map of keyframe 10 alone. The plane is
+  // slanted so that no two Gaussians tie in depth (float rounding of the moved positions would
+  // reorder ties in the compositing).
+  GaussianMapper single(kCamera, TestOptions());
+  single.AddKeyframe(10, pose_a, PlaneImages(2.0f, 1e-4f));
+  RenderOutput old_view, new_view;
+  single.Render(kCamera, pose_a, &old_view);
+  single.UpdateKeyframePose(10, correction * pose_a);
+  single.Render(kCamera, correction * pose_a, &new_view);
+  // Equal up to float rounding of the moved positions, which can flip a Gaussian across the
+  // rasterizer's alpha >= 1/255 cut-off at a faint fringe pixel (a jump of up to ~2/255 there).
+  ASSERT_EQ(old_view.rgb.data.size(), new_view.rgb.data.size());
+  double sum = 0.0, worst = 0.0;
+  for (std::size_t k = 0; k < old_view.rgb.data.size(); ++k) {
+    const double difference = std::abs(old_view.rgb.data[k] - new_view.rgb.data[k]);
+    sum += difference;
+    worst = std::max(worst, difference);
+  }
+  EXPECT_LT(sum / static_cast<double>(old_view.rgb.data.size()), 1e-4);
+  EXPECT_LT(worst, 0.02);
+  EXPECT_NEAR(cv::mean(NormalisedDepthMetres(old_view))[0],
+              cv::mean(NormalisedDepthMetres(new_view))[0], 1e-4);
+}
+
+TEST(GaussianMapper, CoarseToFineScheduleFollowsAKeyframesUses) {
+  GaussianMapperOptions options = TestOptions();
+  options.pyramid_levels = 3;
+  options.schedule.coarse_uses_per_level = 2;
+  GaussianMapper mapper(kCamera, options);
+  mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  std::vector<int> levels;
+  for (int k = 0; k < 7; ++k) {
+    mapper.Step();
+    levels.push_back(mapper.stats().last_level);
+  }
+  EXPECT_EQ(levels, (std::vector<int>{2, 2, 1, 1, 0, 0, 0}));
+
+  options.schedule.coarse_uses_per_level = 0;  // pyramid off
+  GaussianMapper flat(kCamera, options);
+  flat.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  for (int k = 0; k < 3; ++k) {
+    flat.Step();
+    EXPECT_EQ(flat.stats().last_level, 0);
+  }
+}
+
+TEST(GaussianMapper, EveryKeyframeIsTrainedAndTheNewestMost) {
+  GaussianMapperOptions options = TestOptions();
+  options.schedule.recent_window = 2;
+  options.schedule.recent_probability = 0.5;
+  GaussianMapper mapper(kCamera, options);
+  for (std::uint32_t id = 0; id < 8; ++id) {
+    mapper.AddKeyframe(id, MakePose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(0.05 * id, 0, 0)),
+                       PlaneImages(2.0f));
+  }
+  mapper.Train(400);
+  EXPECT_EQ(mapper.stats().iterations, 400);
+  // Half the iterations go round-robin over all 8 (25 each), half to the newest two (100 each).
+  long long total = 0;
+  for (std::uint32_t id = 0; id < 8; ++id) {
+    const long long uses = mapper.KeyframeUses(id);
+    total += uses;
+    EXPECT_GE(uses, 15) << "keyframe " << id;
+    if (id < 6) {
+      EXPECT_LT(uses, 50) << "keyframe " << id;
+    }
+  }
+  EXPECT_GT(mapper.KeyframeUses(6), 80);
+  EXPECT_GT(mapper.KeyframeUses(7), 80);
+  EXPECT_EQ(total, 400);
+}
+
+TEST(GaussianMapper, TrainingFitsTheKeyframe) {
+  GaussianMapperOptions options = TestOptions();
+  options.seeding.stride = 2;
+  GaussianMapper mapper(kCamera, options);
+  const ImagePyramidInput images = PlaneImages(2.0f);
+  mapper.AddKeyframe(0, Pose::Identity(), images);
+  RenderOutput render;
+  mapper.Render(kCamera, Pose::Identity(), &render);
+  const double psnr_before = Psnr(render, images.rgb);
+  const double loss_first = mapper.StepOn(0, 0).total;
+  mapper.Train(300);
+  const double loss_last = mapper.StepOn(0, 0).total;
+  mapper.Render(kCamera, Pose::Identity(), &render);
+  const double psnr_after = Psnr(render, images.rgb);
+  std::printf("fit: PSNR %.2f -> %.2f dB, loss %.4f -> %.4f\n", psnr_before, psnr_after, loss_first,
+              loss_last);
+  // Measured: 17.0 -> 23.0 dB, loss 0.52 -> 0.046. A quarter of the pixels hold a Gaussian and
+  // densification is off, so the 8-pixel checkerboard's edges stay soft: this checks that the
+  // optimisation works, the quality targets are measured by `map` on the synthetic sequence.
+  EXPECT_LT(loss_last, 0.2 * loss_first);
+  EXPECT_GT(psnr_after, psnr_before + 4.5);
+  // Depth: the plane stays at 2 m.
+  const cv::Mat depth = NormalisedDepthMetres(render);
+  EXPECT_NEAR(cv::mean(depth)[0], 2.0, 0.01);
+}
+
+TEST(GaussianMapper, PrunesTransparentGaussians) {
+  GaussianMapperOptions options = TestOptions();
+  options.densify.interval = 1;
+  options.densify.prune_opacity = 0.95f;  // above the initial 0.9: everything is pruned
+  GaussianMapper mapper(kCamera, options);
+  mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  EXPECT_GT(mapper.model().size(), 0u);
+  mapper.Step();
+  EXPECT_EQ(mapper.model().size(), 0u);
+  EXPECT_EQ(mapper.stats().pruned, static_cast<std::size_t>(16 * 12));
+}
+
+TEST(GaussianMapper, DensifiesUnderTheBudget) {
+  GaussianMapperOptions options = TestOptions();
+  options.densify.interval = 5;
+  options.densify.gradient_threshold = 1e-9f;  // every visible Gaussian qualifies
+  options.densify.split_radius = 0.02f;        // seeds are 0.0417 m: all are split
+  const std::size_t seeds = 16 * 12;
+  options.densify.max_gaussians = seeds + seeds / 2;
+  GaussianMapper mapper(kCamera, options);
+  mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  const float seed_log_radius = mapper.model().log_radius[0];
+  mapper.Train(5);
+  const GaussianMapperStats stats = mapper.stats();
+  EXPECT_GT(stats.split, 0u);
+  EXPECT_LE(mapper.model().size(), options.densify.max_gaussians);
+  EXPECT_GT(mapper.model().size(), seeds);
+  // Children are smaller than their parents by the shrink factor (up to the Adam steps taken).
+  std::size_t children = 0;
+  for (float log_radius : mapper.model().log_radius) {
+    children += std::abs(log_radius - (seed_log_radius - std::log(1.6f))) < 0.05f;
+  }
+  EXPECT_EQ(children, 2 * stats.split);
+
+  // Seeding beyond the budget removes the least opaque Gaussians first and keeps the cap.
+  options.densify.interval = 0;
+  options.densify.max_gaussians = 100;
+  GaussianMapper capped(kCamera, options);
+  EXPECT_EQ(capped.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f)), 100u);
+  ImagePyramidInput closer = PlaneImages(1.0f);
+  EXPECT_GT(capped.AddKeyframe(1, Pose::Identity(), closer), 0u);
+  EXPECT_EQ(capped.model().size(), 100u);
+}
+
+TEST(GaussianMapper, RejectsBadCalls) {
+  GaussianMapper mapper(kCamera, TestOptions());
+  EXPECT_THROW(mapper.Step(), Error);
+  mapper.AddKeyframe(3, Pose::Identity(), PlaneImages(2.0f));
+  EXPECT_THROW(mapper.AddKeyframe(3, Pose::Identity(), PlaneImages(2.0f)), Error);
+  EXPECT_THROW(mapper.UpdateKeyframePose(4, Pose::Identity()), Error);
+  EXPECT_THROW(mapper.StepOn(3, 3), Error);  // levels 0..2
+  Pose bad = Pose::Identity();
+  bad.translation().x() = std::nan("");
+  EXPECT_THROW(mapper.AddKeyframe(5, bad, PlaneImages(2.0f)), Error);
+  ImagePyramidInput wrong_size = PlaneImages(2.0f);
+  cv::resize(wrong_size.rgb, wrong_size.rgb, cv::Size(32, 24));
+  EXPECT_THROW(mapper.AddKeyframe(6, Pose::Identity(), wrong_size), Error);
+  EXPECT_FALSE(mapper.HasKeyframe(6));
+  GaussianMapperOptions options = TestOptions();
+  options.schedule.recent_probability = 1.5;
+  EXPECT_THROW(GaussianMapper(kCamera, options), Error);
+}
+
+TEST(GaussianMapper, ExportWritesTheRgbAndSemanticMaps) {
+  GaussianMapper mapper(kCamera, TestOptions());
+  mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "rgbds_mapper_export_test";
+  std::filesystem::remove_all(folder);
+  mapper.Export(folder);
+  const GaussianModel rgb = ReadGaussianPly(folder / "gaussians.ply");
+  const GaussianModel semantic = ReadGaussianPly(folder / "gaussians_semantic.ply");
+  ASSERT_EQ(rgb.size(), mapper.model().size());
+  ASSERT_EQ(semantic.size(), mapper.model().size());
+  EXPECT_EQ(rgb.sh_dc, mapper.model().sh_dc);
+  // The semantic map's colour is the semantic colour (left half red).
+  EXPECT_NEAR(0.5f + kShC0 * semantic.sh_dc[0], 1.0f, 1e-5);
+  std::filesystem::remove_all(folder);
+}
+
+// Item 5 of the mapping issue: a segmenter's labels are noisy per frame; fused over many views,
+// the rendered labels are cleaner than any one input. Each keyframe's labels get random blobs
+// relabelled to random classes (different blobs in every frame); the map rendered at the same
+// views must beat the corrupted input's mIoU against the clean ground truth.
+TEST(GaussianMapper, FusedSemanticsBeatCorruptedPerFrameLabels) {
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "rgbds_mapper_semantic_fusion_test";
+  std::filesystem::remove_all(folder);
+  SyntheticOptions synthetic;
+  synthetic.frames = 48;
+  synthetic.width = 80;
+  synthetic.height = 60;
+  synthetic.threads = 2;
+  GenerateSyntheticSequence(folder, synthetic);
+  const std::unique_ptr<Dataset> dataset = OpenDataset(folder);
+  const SemanticPalette palette = SyntheticPalette();
+
+  GaussianMapperOptions options;
+  options.threads = 2;
+  options.seeding.stride = 2;
+  GaussianMapper mapper(dataset->camera(), options);
+  std::mt19937 random(5);
+  std::uniform_int_distribution<int> pick_class(1, 10);
+  std::vector<FrameData> keyframes;
+  ConfusionMatrix corrupted_confusion(palette.size());
+  for (std::size_t index = 0; index < dataset->size(); index += 4) {
+    FrameData frame = dataset->Load(index);
+    cv::Mat noisy = frame.semantic_ids.clone();
+    for (int blob = 0; blob < 8; ++blob) {
+      const cv::Point centre(random() % synthetic.width, random() % synthetic.height);
+      cv::circle(noisy, centre, 3 + static_cast<int>(random() % 4), cv::Scalar(pick_class(random)),
+                 cv::FILLED);
+    }
+    corrupted_confusion.Accumulate(frame.semantic_ids, noisy);
+    ImagePyramidInput images{frame.rgb, frame.depth, palette.Colorize(noisy), noisy};
+    mapper.AddKeyframe(static_cast<std::uint32_t>(index), *frame.T_world_cam, images);
+    mapper.Train(30);
+    keyframes.push_back(std::move(frame));
+  }
+  mapper.Train(200);
+
+  std::vector<int> candidates;
+  for (int id = 0; id < palette.size(); ++id) candidates.push_back(id);
+  ConfusionMatrix rendered_confusion(palette.size());
+  RenderOutput render;
+  for (const FrameData& frame : keyframes) {
+    mapper.Render(dataset->camera(), *frame.T_world_cam, &render);
+    const SemanticDecoding decoded =
+        DecodeSemanticColours(ToRgb8(render.semantic), palette, candidates, 60.0);
+    rendered_confusion.Accumulate(frame.semantic_ids, decoded.class_ids);
+  }
+  const double corrupted_miou = ComputeSemanticScores(corrupted_confusion).mean_iou;
+  const double rendered_miou = ComputeSemanticScores(rendered_confusion).mean_iou;
+  RecordProperty("corrupted_miou", std::to_string(corrupted_miou));
+  RecordProperty("rendered_miou", std::to_string(rendered_miou));
+  std::printf("semantic fusion: corrupted input mIoU %.4f, rendered map mIoU %.4f\n",
+              corrupted_miou, rendered_miou);
+  EXPECT_LT(corrupted_miou, 0.9);  // the corruption is real
+  EXPECT_GT(rendered_miou, corrupted_miou + 0.03);
+  std::filesystem::remove_all(folder);
+}
+
+}  // namespace
+}  // namespace rgbds

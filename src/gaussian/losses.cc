@@ -95,7 +95,7 @@ double L1Loss(const FloatImage& rendered, const FloatImage& target, float gradie
 }
 
 DepthLossResult DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
-                          float gradient_weight, FloatImage* gradient) {
+                            float gradient_weight, FloatImage* gradient) {
   CheckSameShape(rendered, target, "depth L1 loss");
   RGBDS_CHECK(rendered.channels == 1, "depth L1 loss: depth image has {} channels, expected 1",
               rendered.channels);

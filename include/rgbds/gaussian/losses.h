@@ -31,7 +31,7 @@ struct DepthLossResult {
 // measurement) are left out and get a zero gradient; the mean is over the valid pixels only, so
 // the loss does not shrink as holes grow. Subgradient 0 at equality, as L1Loss.
 DepthLossResult DepthL1Loss(const FloatImage& rendered, const FloatImage& target,
-                          float gradient_weight = 0.0f, FloatImage* gradient = nullptr);
+                            float gradient_weight = 0.0f, FloatImage* gradient = nullptr);
 
 // SSIM as the 3DGS training code computes it: an 11x11 Gaussian window (sigma 1.5, weights
 // summing to 1) applied separably with zero padding of 5, population statistics,

@@ -9,3 +9,8 @@ rgbds_target_defaults(rgbds_rasterizer_benchmark)
 add_executable(rgbds_training_benchmark training_benchmark.cc)
 target_link_libraries(rgbds_training_benchmark PRIVATE rgbds_gaussian benchmark::benchmark)
 rgbds_target_defaults(rgbds_training_benchmark)
+
+add_executable(rgbds_mapper_benchmark mapper_benchmark.cc)
+target_link_libraries(rgbds_mapper_benchmark PRIVATE rgbds_gaussian rgbds_synth rgbds_io
+                      benchmark::benchmark)
+rgbds_target_defaults(rgbds_mapper_benchmark)

@@ -14,3 +14,7 @@ add_executable(rgbds_mapper_benchmark mapper_benchmark.cc)
 target_link_libraries(rgbds_mapper_benchmark PRIVATE rgbds_gaussian rgbds_synth rgbds_io
                       benchmark::benchmark)
 rgbds_target_defaults(rgbds_mapper_benchmark)
+
+add_executable(rgbds_mapping_curve mapping_curve.cc)
+target_link_libraries(rgbds_mapping_curve PRIVATE rgbds_gaussian rgbds_eval rgbds_io CLI11::CLI11)
+rgbds_target_defaults(rgbds_mapping_curve)

@@ -92,7 +92,7 @@ struct GaussianOptions {
   double keyframe_translation = 0.0;
   double keyframe_rotation = 0.0;
   // Gaussian.seedStride: pixel stride of the seeding grid on a new keyframe (level 0 pixels).
-  int seed_stride = 2;
+  int seed_stride = 1;
   // Gaussian.coarseUsesPerLevel: a keyframe's first uses per pyramid level, coarsest first, before
   // it is trained at full resolution (0 = always full resolution: pyramid off).
   int coarse_uses_per_level = 3;
@@ -100,7 +100,7 @@ struct GaussianOptions {
   int densify_interval = 100;
   // Gaussian.densifyGradient: mean view-space position gradient (per pixel) above which a
   // Gaussian is cloned or split.
-  double densify_gradient = 0.0002;
+  double densify_gradient = 0.002;
   // Gaussian.pruneOpacity: Gaussians less opaque than this are pruned.
   double prune_opacity = 0.005;
 

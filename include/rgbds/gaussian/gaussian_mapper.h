@@ -38,7 +38,7 @@ struct TrainingSchedule {
 
 // Seeding of new Gaussians from a keyframe's RGB-D image (level 0).
 struct SeedingOptions {
-  int stride = 2;  // pixels of the seeding grid (every stride-th pixel of every stride-th row)
+  int stride = 1;  // pixels of the seeding grid (every stride-th pixel of every stride-th row)
   // A grid pixel is seeded where the current map does not explain it: its rendered alpha is below
   // `alpha_threshold`, or its rendered mean depth differs from the measured depth by more than
   // `depth_error_ratio` times the measured depth (in front of it or behind it).
@@ -63,7 +63,7 @@ struct SeedingOptions {
 // to pixels (times z / f), averaged over the iterations in which it was visible.
 struct DensifyOptions {
   int interval = 100;  // 0 = never densify or prune
-  float gradient_threshold = 0.0002f;
+  float gradient_threshold = 0.002f;
   float split_radius = 0.02f;  // metres
   int split_children = 2;
   float split_shrink = 1.6f;

@@ -9,6 +9,7 @@
 //       [--no-depth] [--no-semantic] [--no-pyramid] [--frames N] [--threads T]
 //       [--final-iterations N]
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -19,6 +20,7 @@
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/eval/image_metrics.h"
+#include "rgbds/eval/semantic_metrics.h"
 #include "rgbds/gaussian/gaussian_mapper.h"
 #include "rgbds/gaussian/render_images.h"
 #include "rgbds/io/dataset.h"
@@ -43,16 +45,30 @@ struct Arguments {
 
 struct Scores {
   double psnr_db = 0.0, ssim = 0.0, depth_l1_cm = 0.0;
+  double miou = std::nan("");  // NaN without semantic labels
   std::size_t frames = 0;
 };
 
 Scores Evaluate(GaussianMapper& mapper, const Dataset& dataset, std::size_t frames, int every) {
   Scores scores;
   RenderOutput render;
+  // Rendered semantic colours are decoded by the nearest colour of the palette's classes, as
+  // `rgbds_slam eval` does.
+  const SemanticPalette& palette = dataset.palette();
+  std::vector<int> candidates;
+  for (int id = 0; id < palette.size(); ++id) candidates.push_back(id);
+  ConfusionMatrix confusion(std::max(2, palette.size()));
+  bool have_labels = false;
   for (std::size_t index = 0; index < frames; index += static_cast<std::size_t>(every)) {
     const FrameData frame = dataset.Load(index);
     if (!frame.T_world_cam) continue;
     mapper.Render(dataset.camera(), *frame.T_world_cam, &render);
+    if (!frame.semantic_ids.empty() && palette.size() > 1) {
+      const SemanticDecoding decoded =
+          DecodeSemanticColours(ToRgb8(render.semantic), palette, candidates, 255.0);
+      confusion.Accumulate(frame.semantic_ids, decoded.class_ids);
+      have_labels = true;
+    }
     const cv::Mat rgb = ToRgb8(render.rgb);
     scores.psnr_db += ComputePsnr(rgb, frame.rgb).psnr_db;
     scores.ssim += ComputeSsim(rgb, frame.rgb);
@@ -63,6 +79,7 @@ Scores Evaluate(GaussianMapper& mapper, const Dataset& dataset, std::size_t fram
   scores.psnr_db /= n;
   scores.ssim /= n;
   scores.depth_l1_cm /= n;
+  if (have_labels) scores.miou = ComputeSemanticScores(confusion).mean_iou;
   return scores;
 }
 
@@ -82,8 +99,8 @@ int Run(const Arguments& arguments) {
   std::printf("variant: depth %s, semantic %s, pyramid %s; %zu frames, keyframe every %d\n",
               options.loss.use_depth ? "on" : "off", options.loss.use_semantic ? "on" : "off",
               options.schedule.coarse_uses_per_level > 0 ? "on" : "off", frames, keyframe_every);
-  std::printf("%10s %10s %10s %10s %8s %9s %9s\n", "mapping_s", "iterations", "gaussians",
-              "keyframes", "PSNR_dB", "SSIM", "depth_cm");
+  std::printf("%10s %10s %10s %10s %8s %9s %9s %8s\n", "mapping_s", "iterations", "gaussians",
+              "keyframes", "PSNR_dB", "SSIM", "depth_cm", "mIoU");
 
   GaussianMapper mapper(dataset->camera(), options);
   std::vector<double> checkpoints = arguments.checkpoints;
@@ -93,9 +110,9 @@ int Run(const Arguments& arguments) {
     while (next < checkpoints.size() && mapper.stats().training_seconds >= checkpoints[next]) {
       const GaussianMapperStats stats = mapper.stats();
       const Scores scores = Evaluate(mapper, *dataset, frames, arguments.every);
-      std::printf("%10.1f %10lld %10zu %10zu %8.2f %9.4f %9.3f\n", stats.training_seconds,
+      std::printf("%10.1f %10lld %10zu %10zu %8.2f %9.4f %9.3f %8.4f\n", stats.training_seconds,
                   stats.iterations, stats.gaussians, stats.keyframes, scores.psnr_db, scores.ssim,
-                  scores.depth_l1_cm);
+                  scores.depth_l1_cm, scores.miou);
       std::fflush(stdout);
       ++next;
     }

@@ -202,6 +202,8 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.lambdaSemantic", &gaussian->lambda_semantic);
   reader.Read("Gaussian.useDepth", &gaussian->use_depth);
   reader.Read("Gaussian.useSemantic", &gaussian->use_semantic);
+  reader.Read("Gaussian.depthWeight", &gaussian->depth_weight);
+  reader.Read("Gaussian.semanticWeight", &gaussian->semantic_weight);
   reader.Read("Gaussian.shDegree", &gaussian->sh_degree);
   reader.Read("Gaussian.iterationsPerKeyframe", &gaussian->iterations_per_keyframe);
   reader.Read("Gaussian.finalIterations", &gaussian->final_iterations);
@@ -286,6 +288,11 @@ void GaussianOptions::Check() const {
               "key 'Gaussian.lambdaRgb' is {}, expected a weight in [0, 1]", lambda_rgb);
   RGBDS_CHECK(lambda_semantic >= 0.0 && lambda_semantic <= 1.0,
               "key 'Gaussian.lambdaSemantic' is {}, expected a weight in [0, 1]", lambda_semantic);
+  RGBDS_CHECK(depth_weight >= 0.0 && std::isfinite(depth_weight),
+              "key 'Gaussian.depthWeight' is {}, expected a non-negative weight", depth_weight);
+  RGBDS_CHECK(semantic_weight >= 0.0 && std::isfinite(semantic_weight),
+              "key 'Gaussian.semanticWeight' is {}, expected a non-negative weight",
+              semantic_weight);
   RGBDS_CHECK(sh_degree >= 0 && sh_degree <= 3, "key 'Gaussian.shDegree' is {}, expected 0 to 3",
               sh_degree);
   RGBDS_CHECK(iterations_per_keyframe >= 0,
@@ -299,11 +306,13 @@ void GaussianOptions::Check() const {
   RGBDS_CHECK(keyframe_every >= 0,
               "key 'Gaussian.keyframeEvery' is {}, expected a non-negative frame count",
               keyframe_every);
-  RGBDS_CHECK(keyframe_translation >= 0.0,
-              "key 'Gaussian.keyframeTranslation' is {}, expected a non-negative distance in metres",
-              keyframe_translation);
+  RGBDS_CHECK(
+      keyframe_translation >= 0.0,
+      "key 'Gaussian.keyframeTranslation' is {}, expected a non-negative distance in metres",
+      keyframe_translation);
   RGBDS_CHECK(keyframe_rotation >= 0.0 && keyframe_rotation <= 180.0,
-              "key 'Gaussian.keyframeRotation' is {}, expected 0 to 180 degrees", keyframe_rotation);
+              "key 'Gaussian.keyframeRotation' is {}, expected 0 to 180 degrees",
+              keyframe_rotation);
   RGBDS_CHECK(keyframe_every > 0 || keyframe_translation > 0.0 || keyframe_rotation > 0.0,
               "keys 'Gaussian.keyframeEvery/keyframeTranslation/keyframeRotation' are all 0, "
               "expected at least one keyframe rule");

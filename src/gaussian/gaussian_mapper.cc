@@ -94,6 +94,8 @@ GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions&
   options.loss.semantic_ssim_lambda = static_cast<float>(settings.lambda_semantic);
   options.loss.use_depth = settings.use_depth;
   options.loss.use_semantic = settings.use_semantic;
+  options.loss.depth_weight = static_cast<float>(settings.depth_weight);
+  options.loss.semantic_weight = static_cast<float>(settings.semantic_weight);
   return options;
 }
 

@@ -77,6 +77,8 @@ struct GaussianOptions {
   double lambda_semantic = 0.2;  // Gaussian.lambdaSemantic: SSIM weight of the semantic loss
   bool use_depth = true;         // Gaussian.useDepth: depth L1 term on/off
   bool use_semantic = true;      // Gaussian.useSemantic: semantic term on/off
+  double depth_weight = 1.0;     // Gaussian.depthWeight: factor of the depth term in the loss
+  double semantic_weight = 1.0;  // Gaussian.semanticWeight: factor of the semantic term
   int sh_degree = 0;             // Gaussian.shDegree: colour SH degree 0..3
   // Gaussian.iterationsPerKeyframe: optimiser steps after each new keyframe while streaming.
   int iterations_per_keyframe = 50;

@@ -4,9 +4,7 @@
 // mapping issue's speed target: <= 0.17 s per iteration with 75k Gaussians).
 //
 //   build/bench/rgbds_mapper_benchmark --benchmark_repetitions=3
-#include <unistd.h>
 
-#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -14,8 +12,7 @@
 #include <benchmark/benchmark.h>
 
 #include "rgbds/gaussian/gaussian_mapper.h"
-#include "rgbds/io/dataset.h"
-#include "rgbds/synth/synthetic_sequence.h"
+#include "synthetic_frame.h"
 
 namespace rgbds {
 namespace {
@@ -26,20 +23,13 @@ GaussianMapper& Mapper(int stride, int threads) {
   static std::map<std::pair<int, int>, std::unique_ptr<GaussianMapper>> mappers;
   auto& mapper = mappers[{stride, threads}];
   if (mapper) return *mapper;
-  const std::filesystem::path folder =
-      std::filesystem::temp_directory_path() /
-      ("rgbds_mapper_benchmark_" + std::to_string(static_cast<long>(::getpid())));
-  SyntheticOptions synth;
-  synth.frames = 1;
-  GenerateSyntheticSequence(folder, synth);
-  const auto dataset = OpenDataset(folder);
-  const FrameData frame = dataset->Load(0);
-  std::filesystem::remove_all(folder);
+  const bench::SyntheticFrame synthetic = bench::LoadSyntheticFrame0("mapper_benchmark");
+  const FrameData& frame = synthetic.frame;
   GaussianMapperOptions options;
   options.seeding.stride = stride;
   options.densify.interval = 0;  // a fixed Gaussian count
   options.threads = threads;
-  mapper = std::make_unique<GaussianMapper>(dataset->camera(), options);
+  mapper = std::make_unique<GaussianMapper>(synthetic.camera, options);
   mapper->AddKeyframe(
       0, *frame.T_world_cam,
       ImagePyramidInput{frame.rgb, frame.depth, frame.semantic_rgb, frame.semantic_ids});

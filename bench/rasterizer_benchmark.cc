@@ -7,16 +7,13 @@
 
 #include <omp.h>
 
-#include <unistd.h>
 #include <cmath>
-#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
 
 #include "rgbds/gaussian/rasterizer.h"
-#include "rgbds/io/dataset.h"
-#include "rgbds/synth/synthetic_sequence.h"
+#include "synthetic_frame.h"
 
 namespace rgbds {
 namespace {
@@ -31,18 +28,11 @@ struct BenchScene {
 // radius = its share of the pixel footprint (sigma ~ 0.75 sqrt(every) pixels), colour from the
 // image, opacity 0.8.
 BenchScene SeedScene(int every, int sh_degree) {
-  const std::filesystem::path folder =
-      std::filesystem::temp_directory_path() /
-      ("rgbds_rasterizer_benchmark_" + std::to_string(static_cast<long>(::getpid())));
-  SyntheticOptions synth;
-  synth.frames = 1;
-  GenerateSyntheticSequence(folder, synth);
-  const auto dataset = OpenDataset(folder);
-  const FrameData frame = dataset->Load(0);
-  std::filesystem::remove_all(folder);
+  const bench::SyntheticFrame synthetic = bench::LoadSyntheticFrame0("rasterizer_benchmark");
+  const FrameData& frame = synthetic.frame;
 
-  BenchScene scene{GaussianModel(sh_degree), dataset->camera(), frame.T_world_cam->inverse()};
-  const PinholeCamera& camera = dataset->camera();
+  BenchScene scene{GaussianModel(sh_degree), synthetic.camera, frame.T_world_cam->inverse()};
+  const PinholeCamera& camera = synthetic.camera;
   const double spacing = std::sqrt(static_cast<double>(every));
   const int rest = scene.model.sh_coefficients() - 1;
   for (int y = 0; y < camera.height(); ++y) {

@@ -59,18 +59,6 @@ const std::vector<float>& GradientArray(const GaussianGradients& gradients, int 
 // First slot of each group (position has three, x y z).
 constexpr int kFirstSlot[kAdamGroupCount] = {0, 3, 4, 5, 6, 7};
 
-void CompactRows(std::vector<float>& values, const std::vector<bool>& keep, std::size_t stride) {
-  std::size_t write = 0;
-  for (std::size_t i = 0; i < keep.size(); ++i) {
-    if (!keep[i]) continue;
-    if (write != i) {
-      std::copy_n(values.begin() + i * stride, stride, values.begin() + write * stride);
-    }
-    ++write;
-  }
-  values.resize(write * stride);
-}
-
 }  // namespace
 
 double ExponentialLrSchedule::operator()(long long step) const {

@@ -485,17 +485,9 @@ std::size_t GaussianMapper::AppendAll(std::size_t count) {
 void GaussianMapper::CompactAll(const std::vector<bool>& keep) {
   model_.Compact(keep);
   optimizer_.Compact(keep);
-  std::size_t write = 0;
-  for (std::size_t i = 0; i < keep.size(); ++i) {
-    if (!keep[i]) continue;
-    gradient_sum_[write] = gradient_sum_[i];
-    visible_count_[write] = visible_count_[i];
-    last_visible_[write] = last_visible_[i];
-    ++write;
-  }
-  gradient_sum_.resize(write);
-  visible_count_.resize(write);
-  last_visible_.resize(write);
+  CompactRows(gradient_sum_, keep);
+  CompactRows(visible_count_, keep);
+  CompactRows(last_visible_, keep);
 }
 
 void GaussianMapper::Render(const PinholeCamera& camera, const Pose& T_world_cam,

@@ -3,22 +3,6 @@
 #include "rgbds/core/error.h"
 
 namespace rgbds {
-namespace {
-
-template <typename T>
-void CompactArray(std::vector<T>& values, const std::vector<bool>& keep, std::size_t stride) {
-  std::size_t write = 0;
-  for (std::size_t i = 0; i < keep.size(); ++i) {
-    if (!keep[i]) continue;
-    if (write != i) {
-      for (std::size_t k = 0; k < stride; ++k) values[write * stride + k] = values[i * stride + k];
-    }
-    ++write;
-  }
-  values.resize(write * stride);
-}
-
-}  // namespace
 
 GaussianModel::GaussianModel(int sh_degree, std::size_t max_size)
     : sh_degree_(sh_degree), max_size_(max_size) {
@@ -62,15 +46,15 @@ void GaussianModel::Compact(const std::vector<bool>& keep) {
   RGBDS_CHECK(keep.size() == size(), "keep mask has {} entries, expected one per Gaussian ({})",
               keep.size(), size());
   const std::size_t rest = static_cast<std::size_t>(sh_coefficients() - 1);
-  CompactArray(position_x, keep, 1);
-  CompactArray(position_y, keep, 1);
-  CompactArray(position_z, keep, 1);
-  CompactArray(log_radius, keep, 1);
-  CompactArray(opacity_logit, keep, 1);
-  CompactArray(sh_dc, keep, 3);
-  if (rest > 0) CompactArray(sh_rest, keep, 3 * rest);
-  CompactArray(semantic, keep, 3);
-  CompactArray(anchor_keyframe, keep, 1);
+  CompactRows(position_x, keep, 1);
+  CompactRows(position_y, keep, 1);
+  CompactRows(position_z, keep, 1);
+  CompactRows(log_radius, keep, 1);
+  CompactRows(opacity_logit, keep, 1);
+  CompactRows(sh_dc, keep, 3);
+  if (rest > 0) CompactRows(sh_rest, keep, 3 * rest);
+  CompactRows(semantic, keep, 3);
+  CompactRows(anchor_keyframe, keep, 1);
 }
 
 }  // namespace rgbds

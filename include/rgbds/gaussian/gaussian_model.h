@@ -1,5 +1,6 @@
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -51,6 +52,22 @@ class GaussianModel {
   int sh_degree_;
   std::size_t max_size_;
 };
+
+// Keeps the rows (`stride` values each) whose keep[i] is true, in order, and shrinks `values` to
+// them: GaussianModel::Compact's rule, shared by every per-Gaussian array that follows the model
+// (optimiser moments, mapper statistics).
+template <typename T>
+void CompactRows(std::vector<T>& values, const std::vector<bool>& keep, std::size_t stride = 1) {
+  std::size_t write = 0;
+  for (std::size_t i = 0; i < keep.size(); ++i) {
+    if (!keep[i]) continue;
+    if (write != i) {
+      std::copy_n(values.begin() + i * stride, stride, values.begin() + write * stride);
+    }
+    ++write;
+  }
+  values.resize(write * stride);
+}
 
 // 3DGS's degree-0 SH constant: colour = 0.5 + kShC0 * sh_dc.
 inline constexpr float kShC0 = 0.28209479177387814f;

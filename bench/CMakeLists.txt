@@ -18,3 +18,13 @@ rgbds_target_defaults(rgbds_mapper_benchmark)
 add_executable(rgbds_mapping_curve mapping_curve.cc)
 target_link_libraries(rgbds_mapping_curve PRIVATE rgbds_gaussian rgbds_eval rgbds_io CLI11::CLI11)
 rgbds_target_defaults(rgbds_mapping_curve)
+
+add_executable(rgbds_orb_benchmark orb_benchmark.cc)
+target_link_libraries(rgbds_orb_benchmark PRIVATE rgbds_features rgbds_synth rgbds_io CLI11::CLI11
+                      opencv_imgproc opencv_imgcodecs opencv_features2d)
+target_compile_definitions(rgbds_orb_benchmark PRIVATE RGBDS_SHARED_DATA="${RGBDS_SHARED_DATA}")
+rgbds_target_defaults(rgbds_orb_benchmark)
+
+add_executable(rgbds_optim_benchmark optim_benchmark.cc)
+target_link_libraries(rgbds_optim_benchmark PRIVATE rgbds_slam_optim benchmark::benchmark)
+rgbds_target_defaults(rgbds_optim_benchmark)

@@ -8,6 +8,7 @@ packages=(
   build-essential cmake ccache pkg-config git
   libeigen3-dev
   libopencv-dev
+  libceres-dev libsuitesparse-dev
   libyaml-cpp-dev
   libspdlog-dev libfmt-dev
   libcli11-dev

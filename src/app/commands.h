@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstddef>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -27,6 +28,7 @@ Action RegisterEvalCommand(CLI::App& app);
 Action RegisterInfoCommand(CLI::App& app);
 Action RegisterRenderCommand(CLI::App& app);
 Action RegisterMapCommand(CLI::App& app);
+Action RegisterTrackCommand(CLI::App& app);
 
 // Progress of a long command on stderr: a live "label: frame done/total" counter on a terminal,
 // one line per tenth of the work when stderr is a log (CI, batch scripts). `details` (figures
@@ -58,6 +60,15 @@ struct EvaluationArguments {
   // can check them before it starts any work.
   RunEvaluationOptions Options(const std::optional<Settings>& settings) const;
 };
+
+// Peak resident memory (VmHWM of /proc/self/status) in MiB; std::nullopt where the kernel does
+// not report it.
+std::optional<double> PeakResidentMegabytes();
+
+// Creates the run folder and its renders/ subfolder (removing renders an earlier run left there,
+// which evaluation would otherwise take for this run's) and returns the renders folder. Throws
+// rgbds::Error when the path is a file or cannot be created.
+std::filesystem::path PrepareOutputFolder(const std::filesystem::path& out_dir);
 
 // Evaluates a run folder against the dataset, writes RUN/metrics.json and prints the summary
 // table on stdout; returns the metrics.

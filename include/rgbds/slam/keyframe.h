@@ -1,0 +1,82 @@
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <set>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "rgbds/core/pose.h"
+#include "rgbds/slam/frame.h"
+#include "rgbds/slam/map_point.h"
+
+namespace rgbds::slam {
+
+// Images a keyframe keeps for GaussianMapping (empty members when the caller did not keep them;
+// `frame_index` then lets it reload them from the dataset).
+struct KeyFrameImages {
+  cv::Mat rgb;           // CV_8UC3 RGB
+  cv::Mat depth;         // CV_32FC1 metres
+  cv::Mat semantic_rgb;  // CV_8UC3, may be empty
+  cv::Mat semantic_ids;  // CV_16UC1, may be empty
+};
+
+// A keyframe of the map database.
+//
+// Thread safety: the members marked immutable are set at construction and may be read without a
+// lock. Every other member is guarded by the owning Map's mutex (Map::ReadLock / WriteLock). The
+// scratch marks are each used by one thread only.
+class KeyFrame {
+ public:
+  KeyFrame(std::int64_t id, const Frame& frame, KeyFrameImages images);
+
+  // Immutable.
+  const std::int64_t id;
+  const std::int64_t frame_id;
+  const std::size_t frame_index;
+  const double timestamp;
+  const std::shared_ptr<const FrameCalibration> calibration;
+  const std::shared_ptr<const FrameFeatures> features;
+  const KeyFrameImages images;
+
+  // Guarded by the map's mutex.
+  Pose T_cam_world = Pose::Identity();
+  std::vector<std::shared_ptr<MapPoint>> map_points;  // per keypoint, null when none
+  bool bad = false;
+  // Covisibility: keyframes sharing at least kCovisibilityMinWeight points, with the count.
+  std::map<KeyFrame*, int, KeyFrameIdLess> connection_weights;
+  std::vector<KeyFrame*> covisible_by_weight;  // connection_weights sorted by weight, then id
+  // Spanning tree (the first keyframe is the root).
+  KeyFrame* parent = nullptr;
+  std::set<KeyFrame*, KeyFrameIdLess> children;
+  // Set when the keyframe is culled: its pose relative to its parent, so that frames referenced
+  // to it still follow later corrections of the parent.
+  Pose T_cam_parent = Pose::Identity();
+
+  // Scratch marks.
+  std::int64_t track_reference_for_frame = -1;
+  std::int64_t fuse_target_for_keyframe = -1;
+  std::int64_t local_ba_for_keyframe = -1;
+  std::int64_t fixed_ba_for_keyframe = -1;
+  std::int64_t relocalisation_query = -1;
+
+  static constexpr int kCovisibilityMinWeight = 15;
+
+  std::size_t size() const { return features->size(); }
+  Pose T_world_cam() const { return T_cam_world.inverse(); }
+  Eigen::Vector3d CameraCentre() const { return T_cam_world.inverse().translation(); }
+
+  // Map points that are not bad; with min_observations > 0 only those observed that often.
+  int TrackedMapPoints(int min_observations) const;
+  std::vector<std::shared_ptr<MapPoint>> ValidMapPoints() const;
+  // The `n` keyframes with the most shared points (fewer when it has fewer neighbours).
+  std::vector<KeyFrame*> BestCovisibles(std::size_t n) const;
+  // Depth of the point below which half of the keyframe's map points lie (in its camera).
+  double MedianSceneDepth() const;
+};
+
+}  // namespace rgbds::slam

@@ -1,0 +1,49 @@
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rgbds/core/pose.h"
+#include "rgbds/slam/optim/rgbd_observation.h"
+
+namespace rgbds::slam {
+
+// One 2D-3D correspondence of the pose-only problem.
+struct PoseObservation {
+  Eigen::Vector3d p_world = Eigen::Vector3d::Zero();  // the map point (held fixed)
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();    // the undistorted keypoint
+  std::optional<double> u_right;  // the keypoint's virtual right coordinate; empty: no depth (mono)
+  double information = 1.0;  // 1 / sigma^2 of the keypoint's pyramid level
+  // In: an observation already known to be an outlier is left out from the start (of the first
+  // round; like every observation it is re-classified after each round, so it can come back).
+  // Out: whether its last chi-square exceeded the threshold (or the point is behind the camera).
+  bool outlier = false;
+};
+
+struct PoseOptimizationOptions {
+  // ORB-SLAM's scheme: `rounds` solves of `iterations_per_round` Levenberg-Marquardt iterations;
+  // after each, observations above the chi-square threshold are excluded from the next one (and
+  // readmitted when they fall back below); the robust (Huber) loss is dropped in the last round.
+  // The rounds stop early when fewer than 3 observations are left in.
+  int rounds = 4;
+  int iterations_per_round = 10;
+  double huber_mono = 2.447651936;  // sqrt(kChi2Mono)
+  double huber_rgbd = 2.795513;     // sqrt(kChi2Rgbd)
+  void Check() const;
+};
+
+struct PoseOptimizationResult {
+  int inliers = 0;   // observations below the threshold after the last round
+  int outliers = 0;  // the rest
+};
+
+// Refines T_cam_world from 2D-3D (and depth) correspondences with Ceres; `observations` gets the
+// final outlier flags. With fewer than 3 observations the pose is left unchanged and every
+// observation is reported as an outlier. Thread-safe (no shared state); single-threaded solve.
+PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
+                                    std::vector<PoseObservation>* observations, Pose* T_cam_world,
+                                    const PoseOptimizationOptions& options = {});
+
+}  // namespace rgbds::slam

@@ -1,0 +1,62 @@
+#pragma once
+
+#include <cstddef>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "rgbds/core/pose.h"
+#include "rgbds/slam/frame.h"
+#include "rgbds/slam/keyframe.h"
+#include "rgbds/slam/map.h"
+#include "rgbds/slam/map_point.h"
+
+namespace rgbds::slam {
+
+// Descriptor searches between frames, keyframes and map points (ORB-SLAM's matcher). Every
+// function reads map data: the caller holds the map's read lock (Fuse: the write lock).
+
+// Where a map point falls in a frame predicted at `T_cam_world`, when it is in view there.
+struct PointProjection {
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+  double u_right = 0.0;
+  int level = 0;          // predicted pyramid level from the distance
+  double view_cos = 1.0;  // cosine between the viewing ray and the point's mean normal
+};
+// False when the point is behind the camera, outside the undistorted image, outside its
+// scale-invariance range or seen at more than 60 degrees from its mean viewing direction.
+bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world,
+                     const FrameCalibration& calibration, PointProjection* projection);
+
+// Motion-model tracking: the last frame's matched points projected into `current` (at its
+// predicted pose) and matched in a window of radius_factor * scale of the last keypoint's level;
+// the search range in levels follows the camera's forward/backward motion. Orientation
+// consistency is enforced. Returns the number of new matches.
+int SearchByProjection(const Frame& last, double radius_factor, Frame* current);
+
+// Local-map tracking: each point with its projection (from ProjectIntoView) matched in a window
+// of radius_factor * (2.5 or 4 by view angle) * scale of the predicted level, with the ratio test
+// on the same level. Keypoints already matched to a point are skipped.
+int SearchLocalPoints(
+    const std::vector<std::pair<std::shared_ptr<MapPoint>, PointProjection>>& points,
+    double radius_factor, Frame* current);
+
+// Matches the keyframe's map points to the frame's keypoints by descriptor alone (no pose
+// needed: reference-keyframe tracking and relocalisation until a vocabulary is available), best
+// distance below kHammingThresholdLow, ratio test, one-to-one, orientation consistency.
+int SearchByDescriptors(const KeyFrame& keyframe, float ratio, Frame* current);
+
+// Candidate pairs (index in a, index in b) of keypoints without map points in either keyframe
+// that satisfy the epipolar constraint (3.84 sigma^2 of b's level), best distance below
+// kHammingThresholdLow with the ratio test, orientation consistency.
+std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const KeyFrame& b);
+
+// Projects `points` into `keyframe` and, per point, either adds it as an observation of the best
+// unmatched keypoint or fuses it with the point already there (the one with more observations is
+// kept). Returns the number of fusions plus additions. The caller holds the write lock.
+int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& points,
+         double radius_factor, Map* map, const Map::WriteLock& lock);
+
+}  // namespace rgbds::slam

@@ -1,0 +1,111 @@
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <exception>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "rgbds/io/dataset.h"
+#include "rgbds/slam/local_mapper.h"
+#include "rgbds/slam/tracker.h"
+
+namespace rgbds::slam {
+
+// The LocalMapping thread: a LocalMapper driven by one worker through a bounded keyframe queue.
+// It is the tracker's KeyFrameSink. InsertKeyFrame() blocks only when `capacity` keyframes are
+// already waiting (the tracker's keyframe decision keeps fewer than 3 queued).
+//
+// Errors: an exception on the worker stops it; it is rethrown by the next InsertKeyFrame(),
+// Flush() or Stop() call.
+class LocalMappingThread : public KeyFrameSink {
+ public:
+  LocalMappingThread(std::unique_ptr<LocalMapper> mapper, std::size_t capacity = 8);
+  // Stops the worker after the keyframes already queued.
+  ~LocalMappingThread() override;
+
+  LocalMappingThread(const LocalMappingThread&) = delete;
+  LocalMappingThread& operator=(const LocalMappingThread&) = delete;
+
+  bool AcceptsKeyFrames() const override;
+  std::size_t QueuedKeyFrames() const override;
+  void InterruptBundleAdjustment() override;
+  void InsertKeyFrame(KeyFrame* keyframe) override;
+
+  // Waits until every queued keyframe is processed.
+  void Flush();
+  // Flush(), then stops and joins the worker. Idempotent.
+  void Stop();
+  // A snapshot, refreshed after each keyframe.
+  LocalMappingStats stats() const;
+
+ private:
+  void Run();
+  void RethrowError() const;
+
+  std::unique_ptr<LocalMapper> mapper_;
+  std::size_t capacity_;
+  mutable std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<KeyFrame*> queue_;
+  bool busy_ = false;
+  bool stopping_ = false;
+  std::exception_ptr error_;
+  LocalMappingStats stats_;
+  std::atomic<bool> abort_bundle_{false};
+  std::thread worker_;
+};
+
+// Sequential mode: the tracker's keyframes are mapped at once, on the tracker's thread, with no
+// BA interruption, so a run is deterministic.
+class InlineLocalMapping : public KeyFrameSink {
+ public:
+  explicit InlineLocalMapping(LocalMapper* mapper) : mapper_(mapper) {}
+  bool AcceptsKeyFrames() const override { return true; }
+  std::size_t QueuedKeyFrames() const override { return 0; }
+  void InterruptBundleAdjustment() override {}
+  void InsertKeyFrame(KeyFrame* keyframe) override { mapper_->ProcessKeyFrame(keyframe); }
+
+ private:
+  LocalMapper* mapper_;
+};
+
+// The Tracking thread: a Tracker fed through a bounded frame queue (AddFrame() blocks while
+// `capacity` frames wait), so reading and decoding the next frames overlaps tracking.
+class TrackingThread {
+ public:
+  using FrameCallback = std::function<void(const FrameTrackingStats&)>;
+
+  // `on_frame` (may be empty) is called on the tracking thread after each frame.
+  TrackingThread(Tracker* tracker, FrameCallback on_frame, std::size_t capacity = 2);
+  ~TrackingThread();
+
+  TrackingThread(const TrackingThread&) = delete;
+  TrackingThread& operator=(const TrackingThread&) = delete;
+
+  void AddFrame(FrameData frame);
+  // Tracks every queued frame, stops the worker and returns the statistics of all frames in
+  // order. Rethrows an error of the worker.
+  std::vector<FrameTrackingStats> Finish();
+
+ private:
+  void Run();
+
+  Tracker* tracker_;
+  FrameCallback on_frame_;
+  std::size_t capacity_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<FrameData> queue_;
+  bool stopping_ = false;
+  std::exception_ptr error_;
+  std::vector<FrameTrackingStats> stats_;
+  std::thread worker_;
+};
+
+}  // namespace rgbds::slam

@@ -1,0 +1,132 @@
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "rgbds/core/pose.h"
+#include "rgbds/core/settings.h"
+#include "rgbds/features/orb_extractor.h"
+#include "rgbds/io/dataset.h"
+#include "rgbds/io/trajectory_io.h"
+#include "rgbds/slam/frame.h"
+#include "rgbds/slam/map.h"
+#include "rgbds/slam/optim/pose_optimization.h"
+
+namespace rgbds::slam {
+
+// Where the tracker hands new keyframes (LocalMapping, or an inline mapper in sequential mode).
+class KeyFrameSink {
+ public:
+  virtual ~KeyFrameSink() = default;
+  // Whether the mapper is idle and wants keyframes.
+  virtual bool AcceptsKeyFrames() const = 0;
+  virtual std::size_t QueuedKeyFrames() const = 0;
+  // Asks a running local bundle adjustment to stop early (a keyframe is coming).
+  virtual void InterruptBundleAdjustment() = 0;
+  // The keyframe is already in the map (with its new points and covisibility edges).
+  virtual void InsertKeyFrame(KeyFrame* keyframe) = 0;
+};
+
+enum class TrackingState { kNotInitialised, kOk, kLost };
+const char* TrackingStateName(TrackingState state);
+
+struct TrackerOptions {
+  features::OrbExtractorOptions orb;  // ORBextractor.*
+  double th_depth_baselines = 40.0;   // Stereo.ThDepth
+  double baseline = 0.08;             // Stereo.b (metres)
+  // Keypoints with depth needed to start a map (ORB-SLAM: 500).
+  int min_initial_points = 500;
+  // Pose-optimisation inliers for a frame to count as tracked (more right after relocalising).
+  int min_inliers = 30;
+  int min_inliers_after_relocalisation = 50;
+  // Keyframe decision: one at least every max_frames_between_keyframes frames (Camera.fps).
+  int max_frames_between_keyframes = 30;
+  // Fewer tracked close points than this (with enough untracked close ones) asks for a keyframe.
+  int min_tracked_close_points = 100;
+  // Each new keyframe gets map points for its closest untracked keypoints with depth: all those
+  // under the depth threshold, and at least this many.
+  int new_close_points = 100;
+  // Keyframes keep their RGB, depth and semantic images (GaussianMapping needs them).
+  bool keep_keyframe_images = false;
+  // A lost tracker with at most this many keyframes in the map starts a new map.
+  int reset_when_lost_with_keyframes = 5;
+  PoseOptimizationOptions pose_optimization;
+
+  static TrackerOptions FromSettings(const Settings& settings);
+  void Check() const;
+};
+
+struct FrameTrackingStats {
+  std::size_t frame_index = 0;
+  double timestamp = 0.0;
+  TrackingState state = TrackingState::kNotInitialised;
+  int features = 0;
+  int features_with_depth = 0;
+  int matches = 0;  // pose-optimisation inliers that are map points
+  bool keyframe = false;
+  bool relocalised = false;
+  bool new_map = false;  // the map was (re)started on this frame
+  double extraction_ms = 0.0;
+  double tracking_ms = 0.0;  // everything after the extraction
+};
+
+// ORB-SLAM's RGB-D tracking, thread-agnostic: Track() processes one frame and returns its
+// statistics. Frame poses are kept relative to their reference keyframe, so Trajectory() follows
+// every later correction of the keyframes.
+class Tracker {
+ public:
+  Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map, KeyFrameSink* sink);
+
+  FrameTrackingStats Track(const FrameData& frame);
+
+  TrackingState state() const { return state_; }
+  // T_world_cam of every tracked frame (lost ones are left out), from the current keyframe poses.
+  // Takes the map's read lock.
+  Trajectory EstimatedTrajectory() const;
+  const std::shared_ptr<const FrameCalibration>& calibration() const { return calibration_; }
+
+ private:
+  struct TrajectoryRecord {
+    double timestamp = 0.0;
+    KeyFrame* reference = nullptr;  // null: not tracked
+    Pose T_cam_reference = Pose::Identity();
+  };
+
+  bool Initialise(const FrameData& data, FrameTrackingStats* stats);
+  void UpdateLastFrame();
+  void ReplaceFusedPointsInLastFrame();
+  bool TrackReferenceKeyFrame();
+  bool TrackWithMotionModel();
+  bool TrackLocalMap(int* inliers);
+  bool Relocalise();
+  void UpdateLocalMap();
+  int OptimizeCurrentPose();
+  bool NeedNewKeyFrame(int inliers) const;
+  void CreateNewKeyFrame(const FrameData& data);
+  KeyFrameImages ImagesOf(const FrameData& data) const;
+  void StartNewMap();
+
+  TrackerOptions options_;
+  std::shared_ptr<const FrameCalibration> calibration_;
+  features::OrbExtractor extractor_;
+  Map* map_;
+  KeyFrameSink* sink_;
+
+  TrackingState state_ = TrackingState::kNotInitialised;
+  std::int64_t next_frame_id_ = 0;
+  Frame current_;
+  Frame last_;
+  std::optional<Pose> velocity_;  // T_current_last of the last tracked step
+  KeyFrame* reference_keyframe_ = nullptr;
+  KeyFrame* last_keyframe_ = nullptr;
+  std::int64_t last_keyframe_frame_id_ = 0;
+  std::int64_t last_relocalisation_frame_id_ = -1000;
+  std::vector<KeyFrame*> local_keyframes_;
+  std::vector<std::shared_ptr<MapPoint>> local_points_;
+  std::vector<TrajectoryRecord> trajectory_;
+};
+
+}  // namespace rgbds::slam

@@ -1,0 +1,144 @@
+#include "rgbds/slam/optim/pose_optimization.h"
+
+#include <cmath>
+#include <memory>
+
+#include <ceres/loss_function.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include "cost_functions.h"
+#include "pose_parameterization.h"
+#include "rgbds/core/error.h"
+
+namespace rgbds::slam {
+namespace {
+
+void CheckObservation(const PoseObservation& observation, std::size_t index) {
+  RGBDS_CHECK(observation.p_world.allFinite(),
+              "pose optimisation: observation {} has a non-finite map point ({}, {}, {})", index,
+              observation.p_world.x(), observation.p_world.y(), observation.p_world.z());
+  RGBDS_CHECK(observation.pixel.allFinite() && (!observation.u_right || std::isfinite(*observation.u_right)),
+              "pose optimisation: observation {} has a non-finite keypoint ({}, {}, u_right {})",
+              index, observation.pixel.x(), observation.pixel.y(), observation.u_right.value_or(-1.0));
+  RGBDS_CHECK(std::isfinite(observation.information) && observation.information > 0.0,
+              "pose optimisation: observation {} has information {}, expected finite and > 0",
+              index, observation.information);
+}
+
+ceres::Solver::Options MakeSolverOptions(int iterations) {
+  ceres::Solver::Options solver_options;
+  // 6 unknowns: the normal equations are a 6x6 matrix, cheaper than a QR of the whole Jacobian.
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = iterations;
+  solver_options.num_threads = 1;
+  solver_options.minimizer_progress_to_stdout = false;
+  solver_options.logging_type = ceres::SILENT;
+  return solver_options;
+}
+
+}  // namespace
+
+void PoseOptimizationOptions::Check() const {
+  RGBDS_CHECK(rounds >= 1, "pose optimisation: rounds is {}, expected at least 1", rounds);
+  RGBDS_CHECK(iterations_per_round >= 1,
+              "pose optimisation: iterations_per_round is {}, expected at least 1",
+              iterations_per_round);
+  RGBDS_CHECK(std::isfinite(huber_mono) && huber_mono > 0.0,
+              "pose optimisation: huber_mono is {}, expected finite and > 0", huber_mono);
+  RGBDS_CHECK(std::isfinite(huber_rgbd) && huber_rgbd > 0.0,
+              "pose optimisation: huber_rgbd is {}, expected finite and > 0", huber_rgbd);
+}
+
+PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
+                                    std::vector<PoseObservation>* observations, Pose* T_cam_world,
+                                    const PoseOptimizationOptions& options) {
+  RGBDS_CHECK(observations != nullptr && T_cam_world != nullptr,
+              "pose optimisation: observations and T_cam_world must not be null");
+  options.Check();
+  intrinsics.Check();
+  RGBDS_CHECK(T_cam_world->matrix().allFinite(),
+              "pose optimisation: the initial T_cam_world has non-finite entries");
+  for (std::size_t i = 0; i < observations->size(); ++i) CheckObservation((*observations)[i], i);
+
+  PoseOptimizationResult result;
+  const int num_observations = static_cast<int>(observations->size());
+  if (num_observations < 3) {
+    for (PoseObservation& observation : *observations) observation.outlier = true;
+    result.outliers = num_observations;
+    return result;
+  }
+
+  // The functors are built once and shared by every round's problem (which does not own them).
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+  costs.reserve(observations->size());
+  for (const PoseObservation& observation : *observations) {
+    costs.push_back(MakePoseOnlyCost(intrinsics, observation.p_world, observation.pixel,
+                                     observation.u_right, observation.information));
+  }
+  ceres::HuberLoss huber_mono(options.huber_mono);
+  ceres::HuberLoss huber_rgbd(options.huber_rgbd);
+  PoseManifold manifold;
+  PoseParameters pose = ToPoseParameters(*T_cam_world);
+  double* const pose_block = pose.data();
+
+  // Observations in front of the camera whose chi-square is under the threshold at the current
+  // pose are inliers; the rest (also those that fail to project) are outliers.
+  const auto classify = [&]() {
+    for (int i = 0; i < num_observations; ++i) {
+      PoseObservation& observation = (*observations)[i];
+      const double chi2 = ChiSquare(*costs[i], &pose_block);
+      observation.outlier = !(chi2 <= ChiSquareThreshold(*costs[i])) ||
+                            DepthInCamera(pose_block, observation.p_world) <= 0.0;
+    }
+  };
+
+  // Points behind the camera cannot be part of the first round any more than of later ones.
+  for (PoseObservation& observation : *observations) {
+    if (DepthInCamera(pose_block, observation.p_world) <= 0.0) observation.outlier = true;
+  }
+
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  const ceres::Solver::Options solver_options = MakeSolverOptions(options.iterations_per_round);
+  bool solved = false;
+  for (int round = 0; round < options.rounds; ++round) {
+    // A fresh problem per round over the preallocated functors: building it costs about 25 us for
+    // 500 observations (some 10 % of a round's solve, measured), and it spares the bookkeeping of
+    // removing and re-adding residual blocks between rounds.
+    ceres::Problem problem(problem_options);
+    problem.AddParameterBlock(pose_block, kPoseParameterSize, &manifold);
+    const bool robust = round + 1 < options.rounds;
+    int included = 0;
+    for (int i = 0; i < num_observations; ++i) {
+      if ((*observations)[i].outlier) continue;
+      ceres::LossFunction* loss = nullptr;
+      if (robust) loss = costs[i]->num_residuals() == 2 ? &huber_mono : &huber_rgbd;
+      problem.AddResidualBlock(costs[i].get(), loss, pose_block);
+      ++included;
+    }
+    // Too few inliers constrain 6 unknowns poorly: keep the pose reached so far.
+    if (included < 3) break;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options, &problem, &summary);
+    classify();
+    solved = true;
+  }
+  if (solved) {
+    *T_cam_world = FromPoseParameters(pose);
+  } else {
+    classify();  // the flags must describe the (unchanged) pose, not the caller's guess
+  }
+  for (const PoseObservation& observation : *observations) {
+    if (observation.outlier) {
+      ++result.outliers;
+    } else {
+      ++result.inliers;
+    }
+  }
+  return result;
+}
+
+}  // namespace rgbds::slam

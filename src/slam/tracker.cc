@@ -1,0 +1,567 @@
+#include "rgbds/slam/tracker.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <utility>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "rgbds/core/error.h"
+#include "rgbds/slam/orb_matcher.h"
+
+namespace rgbds::slam {
+namespace {
+
+double MillisecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+// Keypoints with depth, nearest first.
+std::vector<std::size_t> IndicesByDepth(const FrameFeatures& features) {
+  std::vector<std::size_t> indices;
+  for (std::size_t i = 0; i < features.size(); ++i) {
+    if (features.HasDepth(i)) indices.push_back(i);
+  }
+  std::sort(indices.begin(), indices.end(), [&](std::size_t a, std::size_t b) {
+    return features.depth[a] != features.depth[b] ? features.depth[a] < features.depth[b] : a < b;
+  });
+  return indices;
+}
+
+}  // namespace
+
+const char* TrackingStateName(TrackingState state) {
+  switch (state) {
+    case TrackingState::kNotInitialised:
+      return "not-initialised";
+    case TrackingState::kOk:
+      return "ok";
+    case TrackingState::kLost:
+      return "lost";
+  }
+  return "unknown";
+}
+
+TrackerOptions TrackerOptions::FromSettings(const Settings& settings) {
+  TrackerOptions options;
+  options.orb = features::OrbExtractorOptions::FromSettings(settings.orb);
+  options.th_depth_baselines = settings.rgbd.th_depth;
+  options.baseline = settings.rgbd.baseline;
+  options.max_frames_between_keyframes =
+      std::max(1, static_cast<int>(std::lround(settings.camera.fps)));
+  return options;
+}
+
+void TrackerOptions::Check() const {
+  orb.Check();
+  RGBDS_CHECK(th_depth_baselines > 0.0, "Stereo.ThDepth is {}, expected > 0", th_depth_baselines);
+  RGBDS_CHECK(baseline > 0.0, "Stereo.b is {}, expected a positive baseline in metres", baseline);
+  RGBDS_CHECK(min_initial_points > 0, "tracker min_initial_points is {}, expected > 0",
+              min_initial_points);
+  RGBDS_CHECK(min_inliers > 0 && min_inliers_after_relocalisation > 0,
+              "tracker inlier thresholds are {} and {}, expected > 0", min_inliers,
+              min_inliers_after_relocalisation);
+  RGBDS_CHECK(max_frames_between_keyframes > 0,
+              "tracker max_frames_between_keyframes is {}, expected > 0",
+              max_frames_between_keyframes);
+  pose_optimization.Check();
+}
+
+Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map,
+                 KeyFrameSink* sink)
+    : options_(options), extractor_(options.orb), map_(map), sink_(sink) {
+  options_.Check();
+  camera.Check("tracker camera");
+  calibration_ =
+      FrameCalibration::Make(camera, options_.baseline, options_.th_depth_baselines, extractor_);
+}
+
+FrameTrackingStats Tracker::Track(const FrameData& data) {
+  const auto start = std::chrono::steady_clock::now();
+  FrameTrackingStats stats;
+  stats.frame_index = data.index;
+  stats.timestamp = data.timestamp;
+
+  current_ = Frame();
+  current_.id = next_frame_id_++;
+  current_.frame_index = data.index;
+  current_.timestamp = data.timestamp;
+  current_.calibration = calibration_;
+  current_.features = ExtractFrameFeatures(*calibration_, &extractor_, data.rgb, data.depth);
+  current_.map_points.assign(current_.size(), nullptr);
+  current_.outlier.assign(current_.size(), false);
+  stats.extraction_ms = MillisecondsSince(start);
+  stats.features = static_cast<int>(current_.size());
+  for (std::size_t i = 0; i < current_.size(); ++i) {
+    stats.features_with_depth += current_.features->HasDepth(i) ? 1 : 0;
+  }
+  const auto tracking_start = std::chrono::steady_clock::now();
+
+  if (state_ == TrackingState::kNotInitialised) {
+    Initialise(data, &stats);
+    stats.state = state_;
+    stats.tracking_ms = MillisecondsSince(tracking_start);
+    return stats;
+  }
+
+  bool tracked = false;
+  int inliers = 0;
+  {
+    const Map::ReadLock lock = map_->LockForReading();
+    ReplaceFusedPointsInLastFrame();
+    if (state_ == TrackingState::kOk) {
+      const bool recently_relocalised = current_.id < last_relocalisation_frame_id_ + 2;
+      if (velocity_ && !recently_relocalised) tracked = TrackWithMotionModel();
+      if (!tracked) tracked = TrackReferenceKeyFrame();
+    } else {
+      tracked = Relocalise();
+      stats.relocalised = tracked;
+    }
+    if (tracked) tracked = TrackLocalMap(&inliers);
+    if (!tracked && stats.relocalised) stats.relocalised = false;
+  }
+
+  if (tracked) {
+    state_ = TrackingState::kOk;
+    velocity_ = *current_.T_cam_world * last_.T_cam_world->inverse();
+    // Temporary points of the motion model are not part of the map.
+    for (auto& point : current_.map_points) {
+      if (point != nullptr && point->observations.empty()) point = nullptr;
+    }
+    bool need_keyframe = false;
+    {
+      const Map::ReadLock lock = map_->LockForReading();
+      need_keyframe = NeedNewKeyFrame(inliers);
+    }
+    if (need_keyframe) {
+      CreateNewKeyFrame(data);
+      stats.keyframe = true;
+    }
+    current_.DiscardOutliers();
+    stats.matches = inliers;
+  } else {
+    state_ = TrackingState::kLost;
+    velocity_.reset();
+    std::size_t keyframes = 0;
+    {
+      const Map::ReadLock lock = map_->LockForReading();
+      keyframes = map_->KeyFrameCount();
+    }
+    if (static_cast<int>(keyframes) <= options_.reset_when_lost_with_keyframes) {
+      StartNewMap();
+      stats.new_map = true;
+    }
+  }
+
+  TrajectoryRecord record;
+  record.timestamp = data.timestamp;
+  if (state_ == TrackingState::kOk) {
+    const Map::ReadLock lock = map_->LockForReading();
+    record.reference = reference_keyframe_;
+    record.T_cam_reference =
+        *current_.T_cam_world * map_->KeyFramePose(reference_keyframe_).inverse();
+  }
+  trajectory_.push_back(record);
+  if (state_ == TrackingState::kOk) last_ = current_;
+  stats.state = state_;
+  stats.tracking_ms = MillisecondsSince(tracking_start);
+  return stats;
+}
+
+bool Tracker::Initialise(const FrameData& data, FrameTrackingStats* stats) {
+  if (stats->features_with_depth < options_.min_initial_points) {
+    trajectory_.push_back({data.timestamp, nullptr, Pose::Identity()});
+    return false;
+  }
+  current_.T_cam_world = Pose::Identity();
+  KeyFrame* keyframe = nullptr;
+  {
+    Map::WriteLock lock = map_->LockForWriting();
+    auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data));
+    keyframe = map_->AddKeyFrame(std::move(created), lock);
+    for (std::size_t i = 0; i < current_.size(); ++i) {
+      if (!current_.features->HasDepth(i)) continue;
+      const Eigen::Vector3d p_world = current_.features->PointInCamera(i, calibration_->intrinsics);
+      current_.map_points[i] = map_->CreateMapPoint(p_world, keyframe, static_cast<int>(i), lock);
+    }
+  }
+  reference_keyframe_ = keyframe;
+  last_keyframe_ = keyframe;
+  last_keyframe_frame_id_ = current_.id;
+  current_.reference_keyframe = keyframe;
+  state_ = TrackingState::kOk;
+  stats->keyframe = true;
+  stats->new_map = true;
+  stats->matches = 0;
+  trajectory_.push_back({data.timestamp, keyframe, Pose::Identity()});
+  last_ = current_;
+  velocity_.reset();
+  sink_->InsertKeyFrame(keyframe);
+  return true;
+}
+
+void Tracker::StartNewMap() {
+  {
+    Map::WriteLock lock = map_->LockForWriting();
+    map_->Clear(lock);
+  }
+  state_ = TrackingState::kNotInitialised;
+  reference_keyframe_ = nullptr;
+  last_keyframe_ = nullptr;
+  velocity_.reset();
+  last_ = Frame();
+  local_keyframes_.clear();
+  local_points_.clear();
+  // Frames tracked in the abandoned map have no relation to the new one.
+  for (auto& record : trajectory_) record.reference = nullptr;
+}
+
+KeyFrameImages Tracker::ImagesOf(const FrameData& data) const {
+  if (!options_.keep_keyframe_images) return {};
+  return {data.rgb, data.depth, data.semantic_rgb, data.semantic_ids};
+}
+
+void Tracker::ReplaceFusedPointsInLastFrame() {
+  for (auto& point : last_.map_points) {
+    if (point == nullptr) continue;
+    while (point->replaced_by != nullptr) point = point->replaced_by;
+    if (point->bad && point->observations.empty() && point->id >= 0) point = nullptr;
+  }
+}
+
+void Tracker::UpdateLastFrame() {
+  // The last frame follows its reference keyframe (local BA may have moved it).
+  const TrajectoryRecord& record = trajectory_.back();
+  if (record.reference != nullptr) {
+    last_.T_cam_world = record.T_cam_reference * map_->KeyFramePose(record.reference);
+  }
+  // Temporary points from the last frame's close keypoints that have no map point: they are
+  // matched by the motion model and help the pose, but never enter the map (ORB-SLAM's
+  // "visual odometry" points for RGB-D).
+  const FrameFeatures& features = *last_.features;
+  const Pose T_world_last = last_.T_cam_world->inverse();
+  int created = 0;
+  for (std::size_t i : IndicesByDepth(features)) {
+    const auto& existing = last_.map_points[i];
+    if (existing == nullptr || existing->observations.empty()) {
+      auto point = std::make_shared<MapPoint>(
+          -1, T_world_last * features.PointInCamera(i, calibration_->intrinsics), -1);
+      point->descriptor = features.descriptors.row(static_cast<int>(i)).clone();
+      last_.map_points[i] = std::move(point);
+      last_.outlier[i] = false;
+    }
+    ++created;
+    if (features.depth[i] > calibration_->th_depth && created > options_.new_close_points) break;
+  }
+}
+
+int Tracker::OptimizeCurrentPose() {
+  std::vector<PoseObservation> observations;
+  std::vector<std::size_t> indices;
+  const FrameFeatures& features = *current_.features;
+  for (std::size_t i = 0; i < current_.size(); ++i) {
+    if (current_.map_points[i] == nullptr) continue;
+    PoseObservation observation;
+    observation.p_world = current_.map_points[i]->p_world;
+    observation.pixel = features.undistorted[i].cast<double>();
+    if (features.HasDepth(i)) observation.u_right = features.u_right[i];
+    observation.information =
+        calibration_->inverse_level_sigma2[static_cast<std::size_t>(features.keypoints[i].octave)];
+    observations.push_back(observation);
+    indices.push_back(i);
+  }
+  if (observations.size() < 3) return 0;
+  Pose T_cam_world = *current_.T_cam_world;
+  const PoseOptimizationResult result = OptimizePose(calibration_->intrinsics, &observations,
+                                                     &T_cam_world, options_.pose_optimization);
+  current_.T_cam_world = T_cam_world;
+  for (std::size_t k = 0; k < indices.size(); ++k) {
+    current_.outlier[indices[k]] = observations[k].outlier;
+  }
+  return result.inliers;
+}
+
+bool Tracker::TrackReferenceKeyFrame() {
+  std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
+  std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+  const int matches = SearchByDescriptors(*reference_keyframe_, 0.7f, &current_);
+  if (matches < 15) return false;
+  current_.T_cam_world = last_.T_cam_world;
+  OptimizeCurrentPose();
+  current_.DiscardOutliers();
+  int map_matches = 0;
+  for (const auto& point : current_.map_points) {
+    if (point != nullptr && !point->observations.empty()) ++map_matches;
+  }
+  return map_matches >= 10;
+}
+
+bool Tracker::TrackWithMotionModel() {
+  UpdateLastFrame();
+  current_.T_cam_world = *velocity_ * *last_.T_cam_world;
+  std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
+  std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+  constexpr double kRadius = 15.0;
+  int matches = SearchByProjection(last_, kRadius, &current_);
+  if (matches < 20) {
+    std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
+    matches = SearchByProjection(last_, 2.0 * kRadius, &current_);
+  }
+  if (matches < 20) return false;
+  OptimizeCurrentPose();
+  current_.DiscardOutliers();
+  int map_matches = 0;
+  for (const auto& point : current_.map_points) {
+    if (point != nullptr && !point->observations.empty()) ++map_matches;
+  }
+  return map_matches >= 10;
+}
+
+void Tracker::UpdateLocalMap() {
+  std::map<KeyFrame*, int, KeyFrameIdLess> votes;
+  for (const auto& point : current_.map_points) {
+    if (point == nullptr || point->bad) continue;
+    for (const auto& [keyframe, index] : point->observations) {
+      if (!keyframe->bad) ++votes[keyframe];
+    }
+  }
+  if (votes.empty()) return;
+  local_keyframes_.clear();
+  KeyFrame* best = nullptr;
+  int best_votes = 0;
+  for (const auto& [keyframe, count] : votes) {
+    local_keyframes_.push_back(keyframe);
+    keyframe->track_reference_for_frame = current_.id;
+    if (count > best_votes) {
+      best_votes = count;
+      best = keyframe;
+    }
+  }
+  // Neighbours of the voters: one strong covisible keyframe, one child and the parent each
+  // (ORB-SLAM's rule), up to 80 keyframes in all.
+  constexpr std::size_t kMaxLocalKeyFrames = 80;
+  const std::size_t voters = local_keyframes_.size();
+  auto add = [&](KeyFrame* keyframe) {
+    if (keyframe == nullptr || keyframe->bad ||
+        keyframe->track_reference_for_frame == current_.id) {
+      return false;
+    }
+    keyframe->track_reference_for_frame = current_.id;
+    local_keyframes_.push_back(keyframe);
+    return true;
+  };
+  for (std::size_t k = 0; k < voters && local_keyframes_.size() < kMaxLocalKeyFrames; ++k) {
+    KeyFrame* keyframe = local_keyframes_[k];
+    for (KeyFrame* neighbour : keyframe->BestCovisibles(10)) {
+      if (add(neighbour)) break;
+    }
+    for (KeyFrame* child : keyframe->children) {
+      if (add(child)) break;
+    }
+    add(keyframe->parent);
+  }
+  reference_keyframe_ = best;
+  current_.reference_keyframe = best;
+
+  local_points_.clear();
+  for (KeyFrame* keyframe : local_keyframes_) {
+    for (const auto& point : keyframe->map_points) {
+      if (point == nullptr || point->bad || point->track_reference_for_frame == current_.id) {
+        continue;
+      }
+      point->track_reference_for_frame = current_.id;
+      local_points_.push_back(point);
+    }
+  }
+}
+
+bool Tracker::TrackLocalMap(int* inliers) {
+  UpdateLocalMap();
+  for (const auto& point : current_.map_points) {
+    if (point == nullptr || point->bad) continue;
+    ++point->visible;
+    point->last_frame_seen = current_.id;
+  }
+  std::vector<std::pair<std::shared_ptr<MapPoint>, PointProjection>> in_view;
+  in_view.reserve(local_points_.size());
+  for (const auto& point : local_points_) {
+    if (point->last_frame_seen == current_.id || point->bad) continue;
+    PointProjection projection;
+    if (!ProjectIntoView(*point, *current_.T_cam_world, *calibration_, &projection)) continue;
+    ++point->visible;
+    in_view.emplace_back(point, projection);
+  }
+  const bool recently_relocalised = current_.id < last_relocalisation_frame_id_ + 2;
+  SearchLocalPoints(in_view, recently_relocalised ? 5.0 : 3.0, &current_);
+  OptimizeCurrentPose();
+  *inliers = 0;
+  for (std::size_t i = 0; i < current_.size(); ++i) {
+    const auto& point = current_.map_points[i];
+    if (point == nullptr) continue;
+    if (current_.outlier[i]) {
+      current_.map_points[i] = nullptr;
+      current_.outlier[i] = false;
+      continue;
+    }
+    ++point->found;
+    if (!point->observations.empty()) ++*inliers;
+  }
+  const bool after_relocalisation =
+      current_.id < last_relocalisation_frame_id_ + options_.max_frames_between_keyframes;
+  if (after_relocalisation && *inliers < options_.min_inliers_after_relocalisation) return false;
+  return *inliers >= options_.min_inliers;
+}
+
+bool Tracker::Relocalise() {
+  // Candidates: the keyframes whose thumbnails correlate best with the frame's.
+  std::vector<std::pair<double, KeyFrame*>> ranked;
+  for (KeyFrame* keyframe : map_->KeyFrames()) {
+    ranked.emplace_back(current_.features->thumbnail.dot(keyframe->features->thumbnail), keyframe);
+  }
+  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second->id < b.second->id;
+  });
+  constexpr std::size_t kCandidates = 5;
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << calibration_->intrinsics.fx, 0.0, calibration_->intrinsics.cx, 0.0,
+       calibration_->intrinsics.fy, calibration_->intrinsics.cy, 0.0, 0.0, 1.0);
+  for (std::size_t c = 0; c < std::min(kCandidates, ranked.size()); ++c) {
+    KeyFrame* candidate = ranked[c].second;
+    std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
+    std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+    if (SearchByDescriptors(*candidate, 0.75f, &current_) < 15) continue;
+    std::vector<cv::Point3d> object_points;
+    std::vector<cv::Point2d> image_points;
+    std::vector<std::size_t> indices;
+    for (std::size_t i = 0; i < current_.size(); ++i) {
+      if (current_.map_points[i] == nullptr) continue;
+      const Eigen::Vector3d& p = current_.map_points[i]->p_world;
+      object_points.emplace_back(p.x(), p.y(), p.z());
+      image_points.emplace_back(current_.features->undistorted[i].x(),
+                                current_.features->undistorted[i].y());
+      indices.push_back(i);
+    }
+    cv::Mat rvec;
+    cv::Mat tvec;
+    std::vector<int> pnp_inliers;
+    const bool solved =
+        cv::solvePnPRansac(object_points, image_points, K, cv::noArray(), rvec, tvec, false, 300,
+                           4.0f, 0.99, pnp_inliers, cv::SOLVEPNP_EPNP);
+    if (!solved || pnp_inliers.size() < 10) continue;
+    std::vector<bool> keep(current_.size(), false);
+    for (int k : pnp_inliers) keep[indices[static_cast<std::size_t>(k)]] = true;
+    for (std::size_t i = 0; i < current_.size(); ++i) {
+      if (!keep[i]) current_.map_points[i] = nullptr;
+    }
+    cv::Mat rotation;
+    cv::Rodrigues(rvec, rotation);
+    Eigen::Matrix3d R;
+    for (int r = 0; r < 3; ++r) {
+      for (int col = 0; col < 3; ++col) R(r, col) = rotation.at<double>(r, col);
+    }
+    current_.T_cam_world =
+        MakePose(R, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+    if (OptimizeCurrentPose() < 10) continue;
+    current_.DiscardOutliers();
+    reference_keyframe_ = candidate;
+    current_.reference_keyframe = candidate;
+    last_relocalisation_frame_id_ = current_.id;
+    // The motion model restarts from here; TrackLocalMap decides whether this holds.
+    last_.T_cam_world = current_.T_cam_world;
+    return true;
+  }
+  return false;
+}
+
+bool Tracker::NeedNewKeyFrame(int inliers) const {
+  const std::size_t keyframes = map_->KeyFrameCount();
+  const int max_frames = options_.max_frames_between_keyframes;
+  if (current_.id<last_relocalisation_frame_id_ + max_frames&& static_cast<int>(keyframes)>
+          max_frames) {
+    return false;
+  }
+  const int min_observations = keyframes <= 2 ? 2 : 3;
+  const int reference_matches = reference_keyframe_->TrackedMapPoints(min_observations);
+  const bool mapper_idle = sink_->AcceptsKeyFrames();
+
+  int tracked_close = 0;
+  int untracked_close = 0;
+  const FrameFeatures& features = *current_.features;
+  for (std::size_t i = 0; i < current_.size(); ++i) {
+    if (!features.HasDepth(i) || features.depth[i] >= calibration_->th_depth) continue;
+    if (current_.map_points[i] != nullptr && !current_.outlier[i]) {
+      ++tracked_close;
+    } else {
+      ++untracked_close;
+    }
+  }
+  const bool need_close = tracked_close < options_.min_tracked_close_points && untracked_close > 70;
+  const double reference_ratio = keyframes < 2 ? 0.4 : 0.75;
+
+  const bool c1a = current_.id >= last_keyframe_frame_id_ + max_frames;
+  const bool c1b = mapper_idle;
+  const bool c1c = inliers < reference_matches * 0.25 || need_close;
+  const bool c2 = (inliers < reference_matches * reference_ratio || need_close) && inliers > 15;
+  if (!((c1a || c1b || c1c) && c2)) return false;
+  if (mapper_idle) return true;
+  sink_->InterruptBundleAdjustment();
+  return sink_->QueuedKeyFrames() < 3;
+}
+
+void Tracker::CreateNewKeyFrame(const FrameData& data) {
+  KeyFrame* keyframe = nullptr;
+  {
+    Map::WriteLock lock = map_->LockForWriting();
+    auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data));
+    for (std::size_t i = 0; i < current_.size(); ++i) {
+      const auto& point = current_.map_points[i];
+      if (point != nullptr && !current_.outlier[i] && !point->bad && !point->observations.empty()) {
+        created->map_points[i] = point;
+      }
+    }
+    keyframe = map_->AddKeyFrame(std::move(created), lock);
+    const Pose T_world_cam = current_.T_cam_world->inverse();
+    int close_points = 0;
+    for (std::size_t i : IndicesByDepth(*current_.features)) {
+      if (keyframe->map_points[i] == nullptr) {
+        const Eigen::Vector3d p_world =
+            T_world_cam * current_.features->PointInCamera(i, calibration_->intrinsics);
+        current_.map_points[i] = map_->CreateMapPoint(p_world, keyframe, static_cast<int>(i), lock);
+        current_.outlier[i] = false;
+      }
+      ++close_points;
+      if (current_.features->depth[i] > calibration_->th_depth &&
+          close_points > options_.new_close_points) {
+        break;
+      }
+    }
+    for (const auto& point : keyframe->map_points) {
+      if (point != nullptr && point->first_keyframe_id != keyframe->id) {
+        map_->UpdatePointStatistics(point.get(), lock);
+      }
+    }
+    map_->UpdateConnections(keyframe, lock);
+  }
+  reference_keyframe_ = keyframe;
+  current_.reference_keyframe = keyframe;
+  last_keyframe_ = keyframe;
+  last_keyframe_frame_id_ = current_.id;
+  sink_->InsertKeyFrame(keyframe);
+}
+
+Trajectory Tracker::EstimatedTrajectory() const {
+  const Map::ReadLock lock = map_->LockForReading();
+  Trajectory trajectory;
+  for (const TrajectoryRecord& record : trajectory_) {
+    if (record.reference == nullptr) continue;
+    const Pose T_cam_world = record.T_cam_reference * map_->KeyFramePose(record.reference);
+    trajectory.push_back({record.timestamp, T_cam_world.inverse()});
+  }
+  return trajectory;
+}
+
+}  // namespace rgbds::slam

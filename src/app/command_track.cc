@@ -19,6 +19,7 @@
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
 #include "rgbds/io/trajectory_io.h"
+#include "rgbds/slam/global_bundle_adjustment.h"
 #include "rgbds/slam/local_mapper.h"
 #include "rgbds/slam/map.h"
 #include "rgbds/slam/slam_threads.h"
@@ -35,6 +36,7 @@ struct TrackArguments {
   std::size_t max_frames = 0;
   bool sequential = false;
   bool no_eval = false;
+  int final_ba_iterations = 20;
 };
 
 double Percentile(std::vector<double> values, double fraction) {
@@ -132,6 +134,17 @@ int RunTrack(const TrackArguments& arguments) {
     mapping_stats = mapping.stats();
   }
 
+  if (arguments.final_ba_iterations > 0) {
+    slam::BundleAdjustmentOptions options;
+    options.first_iterations = arguments.final_ba_iterations;
+    options.second_iterations = arguments.final_ba_iterations;
+    const slam::GlobalBundleAdjustmentResult result = slam::GlobalBundleAdjustment(&map, options);
+    fmt::print(stderr,
+               "track: final bundle adjustment over {} keyframes, {} points, {} observations: "
+               "cost {:.4g} -> {:.4g}, {} outliers\n",
+               result.keyframes, result.points, result.observations, result.solve.initial_cost,
+               result.solve.final_cost, result.solve.outliers);
+  }
   const Trajectory trajectory = tracker->EstimatedTrajectory();
   Trajectory keyframes;
   std::vector<std::shared_ptr<slam::MapPoint>> points;
@@ -206,6 +219,11 @@ Action RegisterTrackCommand(CLI::App& app) {
   command->add_flag("--sequential", arguments->sequential,
                     "Run local mapping on the tracking thread after each keyframe "
                     "(deterministic; slower)");
+  command
+      ->add_option("--final-ba", arguments->final_ba_iterations,
+                   "Iterations of the bundle adjustment over the whole map after the last "
+                   "frame (each of its two passes; 0 = none)")
+      ->capture_default_str();
   command->add_flag("--no-eval", arguments->no_eval, "Skip the evaluation (metrics.json)");
   return [arguments] { return RunTrack(*arguments); };
 }

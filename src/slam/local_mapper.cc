@@ -7,6 +7,7 @@
 
 #include <Eigen/SVD>
 
+#include "bundle_window.h"
 #include "rgbds/core/error.h"
 #include "rgbds/slam/orb_matcher.h"
 #include "rgbds/slam/triangulation.h"
@@ -209,35 +210,34 @@ void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
 }
 
 void LocalMapper::RunBundleAdjustment(KeyFrame* keyframe, const std::atomic<bool>* abort_bundle) {
-  BundleProblem problem;
-  std::vector<KeyFrame*> keyframes;
-  std::vector<std::shared_ptr<MapPoint>> points;
+  BundleWindow window;
   RgbdIntrinsics intrinsics;
   {
     const Map::ReadLock lock = map_->LockForReading();
     if (keyframe->bad) return;
     intrinsics = keyframe->calibration->intrinsics;
     const std::int64_t mark = keyframe->id;
-    keyframes.push_back(keyframe);
+    std::vector<KeyFrame*> local{keyframe};
     keyframe->local_ba_for_keyframe = mark;
     for (KeyFrame* neighbour : keyframe->covisible_by_weight) {
       if (options_.max_window_keyframes > 0 &&
-          static_cast<int>(keyframes.size()) >= options_.max_window_keyframes) {
+          static_cast<int>(local.size()) >= options_.max_window_keyframes) {
         break;
       }
       if (neighbour->bad) continue;
       neighbour->local_ba_for_keyframe = mark;
-      keyframes.push_back(neighbour);
+      local.push_back(neighbour);
     }
-    const std::size_t local_count = keyframes.size();
-    for (std::size_t k = 0; k < local_count; ++k) {
-      for (const auto& point : keyframes[k]->map_points) {
+    std::vector<std::shared_ptr<MapPoint>> points;
+    for (KeyFrame* member : local) {
+      for (const auto& point : member->map_points) {
         if (point == nullptr || point->bad || point->local_ba_for_keyframe == mark) continue;
         point->local_ba_for_keyframe = mark;
         points.push_back(point);
       }
     }
     // Keyframes that see the window's points from outside it hold the gauge.
+    std::vector<KeyFrame*> fixed;
     for (const auto& point : points) {
       for (const auto& [observer, index] : point->observations) {
         if (observer->bad || observer->local_ba_for_keyframe == mark ||
@@ -245,63 +245,22 @@ void LocalMapper::RunBundleAdjustment(KeyFrame* keyframe, const std::atomic<bool
           continue;
         }
         observer->fixed_ba_for_keyframe = mark;
-        keyframes.push_back(observer);
+        fixed.push_back(observer);
       }
     }
-    std::map<const KeyFrame*, int> keyframe_index;
-    for (std::size_t k = 0; k < keyframes.size(); ++k) {
-      BundleKeyFrame entry;
-      entry.id = keyframes[k]->id;
-      entry.T_cam_world = keyframes[k]->T_cam_world;
-      entry.fixed = k >= local_count || keyframes[k] == map_->FirstKeyFrame();
-      problem.keyframes.push_back(entry);
-      keyframe_index[keyframes[k]] = static_cast<int>(k);
-    }
-    for (std::size_t p = 0; p < points.size(); ++p) {
-      problem.points.push_back({points[p]->id, points[p]->p_world});
-      for (const auto& [observer, index] : points[p]->observations) {
-        const auto found = keyframe_index.find(observer);
-        if (found == keyframe_index.end()) continue;
-        const FrameFeatures& features = *observer->features;
-        const auto i = static_cast<std::size_t>(index);
-        BundleObservation observation;
-        observation.keyframe = found->second;
-        observation.point = static_cast<int>(p);
-        observation.pixel = features.undistorted[i].cast<double>();
-        if (features.HasDepth(i)) observation.u_right = features.u_right[i];
-        observation.information =
-            observer->calibration
-                ->inverse_level_sigma2[static_cast<std::size_t>(features.keypoints[i].octave)];
-        problem.observations.push_back(observation);
-      }
-    }
+    window = MakeBundleWindow(*map_, local, fixed, std::move(points));
   }
   if (abort_bundle != nullptr && abort_bundle->load()) return;
   BundleAdjustmentOptions bundle = options_.bundle;
   bundle.abort = abort_bundle;
-  const BundleAdjustmentResult result = LocalBundleAdjustment(intrinsics, &problem, bundle);
+  const BundleAdjustmentResult result = LocalBundleAdjustment(intrinsics, &window.problem, bundle);
   ++stats_.bundle_adjustments;
   if (result.aborted) ++stats_.aborted_bundle_adjustments;
 
   std::vector<KeyFramePoseUpdate> updates;
   {
     Map::WriteLock lock = map_->LockForWriting();
-    for (std::size_t k = 0; k < keyframes.size(); ++k) {
-      if (problem.keyframes[k].fixed || keyframes[k]->bad) continue;
-      keyframes[k]->T_cam_world = problem.keyframes[k].T_cam_world;
-      updates.push_back({keyframes[k]->id, keyframes[k]->T_world_cam()});
-    }
-    for (const BundleObservation& observation : problem.observations) {
-      if (!observation.outlier) continue;
-      MapPoint* point = points[static_cast<std::size_t>(observation.point)].get();
-      KeyFrame* observer = keyframes[static_cast<std::size_t>(observation.keyframe)];
-      if (!point->bad) map_->EraseObservation(point, observer, lock);
-    }
-    for (std::size_t p = 0; p < points.size(); ++p) {
-      if (points[p]->bad) continue;
-      points[p]->p_world = problem.points[p].p_world;
-      map_->UpdatePointStatistics(points[p].get(), lock);
-    }
+    updates = ApplyBundleWindow(window, map_, lock);
   }
   if (on_pose_update_ && !updates.empty()) on_pose_update_(updates);
 }

@@ -100,11 +100,13 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     stats.features_with_depth += current_.features->HasDepth(i) ? 1 : 0;
   }
   const auto tracking_start = std::chrono::steady_clock::now();
+  sink_ms_ = 0.0;
 
   if (state_ == TrackingState::kNotInitialised) {
     Initialise(data, &stats);
     stats.state = state_;
-    stats.tracking_ms = MillisecondsSince(tracking_start);
+    stats.inline_mapping_ms = sink_ms_;
+    stats.tracking_ms = MillisecondsSince(tracking_start) - sink_ms_;
     return stats;
   }
 
@@ -168,7 +170,8 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
   trajectory_.push_back(record);
   if (state_ == TrackingState::kOk) last_ = current_;
   stats.state = state_;
-  stats.tracking_ms = MillisecondsSince(tracking_start);
+  stats.inline_mapping_ms = sink_ms_;
+  stats.tracking_ms = MillisecondsSince(tracking_start) - sink_ms_;
   return stats;
 }
 
@@ -200,7 +203,7 @@ bool Tracker::Initialise(const FrameData& data, FrameTrackingStats* stats) {
   trajectory_.push_back({data.timestamp, keyframe, Pose::Identity()});
   last_ = current_;
   velocity_.reset();
-  sink_->InsertKeyFrame(keyframe);
+  HandToSink(keyframe);
   return true;
 }
 
@@ -550,7 +553,13 @@ void Tracker::CreateNewKeyFrame(const FrameData& data) {
   current_.reference_keyframe = keyframe;
   last_keyframe_ = keyframe;
   last_keyframe_frame_id_ = current_.id;
+  HandToSink(keyframe);
+}
+
+void Tracker::HandToSink(KeyFrame* keyframe) {
+  const auto start = std::chrono::steady_clock::now();
   sink_->InsertKeyFrame(keyframe);
+  sink_ms_ += MillisecondsSince(start);
 }
 
 Trajectory Tracker::EstimatedTrajectory() const {

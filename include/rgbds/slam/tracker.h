@@ -70,7 +70,10 @@ struct FrameTrackingStats {
   bool relocalised = false;
   bool new_map = false;  // the map was (re)started on this frame
   double extraction_ms = 0.0;
-  double tracking_ms = 0.0;  // everything after the extraction
+  double tracking_ms = 0.0;  // everything after the extraction, except inline_mapping_ms
+  // Time the keyframe sink took on this thread (sequential mode runs local mapping there; a
+  // threaded sink only queues).
+  double inline_mapping_ms = 0.0;
 };
 
 // ORB-SLAM's RGB-D tracking, thread-agnostic: Track() processes one frame and returns its
@@ -108,6 +111,8 @@ class Tracker {
   void CreateNewKeyFrame(const FrameData& data);
   KeyFrameImages ImagesOf(const FrameData& data) const;
   void StartNewMap();
+  // Passes a keyframe to the sink, timing the call (sink_ms_).
+  void HandToSink(KeyFrame* keyframe);
 
   TrackerOptions options_;
   std::shared_ptr<const FrameCalibration> calibration_;
@@ -127,6 +132,7 @@ class Tracker {
   std::vector<KeyFrame*> local_keyframes_;
   std::vector<std::shared_ptr<MapPoint>> local_points_;
   std::vector<TrajectoryRecord> trajectory_;
+  double sink_ms_ = 0.0;
 };
 
 }  // namespace rgbds::slam

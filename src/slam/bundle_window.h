@@ -1,0 +1,32 @@
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "rgbds/slam/local_mapper.h"
+#include "rgbds/slam/map.h"
+#include "rgbds/slam/optim/local_bundle_adjustment.h"
+
+namespace rgbds::slam {
+
+// The keyframes and points of one bundle adjustment, and the plain-data problem built from them
+// (problem.keyframes[k] is keyframes[k], problem.points[p] is points[p]).
+struct BundleWindow {
+  std::vector<KeyFrame*> keyframes;
+  std::vector<std::shared_ptr<MapPoint>> points;
+  BundleProblem problem;
+};
+
+// Builds the problem: `free_keyframes` optimised (except the map's first keyframe, which holds
+// the gauge), `fixed_keyframes` held, every observation of `points` by either kind. The caller
+// holds the map's read lock.
+BundleWindow MakeBundleWindow(const Map& map, const std::vector<KeyFrame*>& free_keyframes,
+                              const std::vector<KeyFrame*>& fixed_keyframes,
+                              std::vector<std::shared_ptr<MapPoint>> points);
+
+// Writes the solved poses and points back, skipping what was culled meanwhile, and erases the
+// observations the solve flagged as outliers. Returns the moved keyframes' new poses.
+std::vector<KeyFramePoseUpdate> ApplyBundleWindow(const BundleWindow& window, Map* map,
+                                                  const Map::WriteLock& lock);
+
+}  // namespace rgbds::slam

@@ -128,6 +128,26 @@ expect_error "map into a regular file" "map_out_file" "$binary" map --config "$s
   --dataset "$small" --out "$work/map_out_file" --poses gt
 [ -e "$work/map_bad" ] && fail "map created its output folder before failing"
 
+# track: a short synthetic sequence through the Tracking and LocalMapping threads.
+track_data=$work/track_data
+"$binary" synth --out "$track_data" --frames 40 --width 320 --height 240 --seed 7 >/dev/null 2>&1 ||
+  fail "synth of the tracking sequence exited non-zero"
+track_run=$work/track_run
+"$binary" track --config "$track_data/settings.yaml" --dataset "$track_data" --out "$track_run" \
+  >"$work/track.txt" 2>"$work/track_stderr.txt" ||
+  { fail "track exited non-zero"; cat "$work/track_stderr.txt" >&2; }
+for file in trajectory.txt keyframes.txt points.ply tracking_stats.csv timing.json metrics.json; do
+  [ -f "$track_run/$file" ] || fail "track did not write $file"
+done
+[ "$(grep -vc '^#' "$track_run/trajectory.txt")" -eq 40 ] || fail "track: trajectory.txt does not hold 40 poses"
+[ "$(wc -l <"$track_run/tracking_stats.csv")" -eq 41 ] || fail "track: tracking_stats.csv does not hold 40 frames"
+grep -q "^track: 40 frames, 40 tracked" "$work/track.txt" || fail "track: summary line missing or frames lost"
+grep -q "ATE (cm)" "$work/track.txt" || fail "track: ATE missing"
+grep -q '"tracking_ms"' "$track_run/timing.json" || fail "track: timing.json has no tracking times"
+expect_error "track a missing dataset" "does-not-exist" "$binary" track --dataset "$work/does-not-exist" --out "$work/track_bad"
+echo "not a folder" >"$work/track_file"
+expect_error "track into a file" "track_file" "$binary" track --config "$track_data/settings.yaml" --dataset "$track_data" --out "$work/track_file"
+
 # Bad input: one clear line and a non-zero exit, nothing written over.
 expect_error "missing dataset" "does-not-exist" "$binary" info --dataset "$work/does-not-exist"
 expect_error "missing config" "missing.yaml" "$binary" info --dataset "$data" --config "$work/missing.yaml"

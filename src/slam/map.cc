@@ -284,9 +284,23 @@ void Map::SetBad(KeyFrame* keyframe, const WriteLock& lock) {
 
 void Map::Clear(const WriteLock& lock) {
   CheckLock(lock);
-  for (auto& [id, point] : points_) point->observations.clear();
+  for (auto& [id, point] : points_) {
+    point->bad = true;
+    point->observations.clear();
+    point->observation_count = 0;
+  }
   points_.clear();
-  for (auto& [id, keyframe] : keyframes_) culled_keyframes_.push_back(std::move(keyframe));
+  // The old keyframes are flagged bad and disconnected, so that a local mapper still working on
+  // one of them adds nothing to the new map.
+  for (auto& [id, keyframe] : keyframes_) {
+    keyframe->bad = true;
+    keyframe->connection_weights.clear();
+    keyframe->covisible_by_weight.clear();
+    keyframe->children.clear();
+    keyframe->parent = nullptr;
+    std::fill(keyframe->map_points.begin(), keyframe->map_points.end(), nullptr);
+    culled_keyframes_.push_back(std::move(keyframe));
+  }
   keyframes_.clear();
   first_keyframe_ = nullptr;
   ++version_;

@@ -117,8 +117,11 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     ReplaceFusedPointsInLastFrame();
     if (state_ == TrackingState::kOk) {
       const bool recently_relocalised = current_.id < last_relocalisation_frame_id_ + 2;
-      if (velocity_ && !recently_relocalised) tracked = TrackWithMotionModel();
-      if (!tracked) tracked = TrackReferenceKeyFrame();
+      const bool use_motion_model = velocity_ && !recently_relocalised;
+      if (use_motion_model) tracked = TrackWithMotionModel();
+      // After a failed prediction the camera may have jumped: then only a pose found by RANSAC
+      // is trusted.
+      if (!tracked) tracked = TrackReferenceKeyFrame(/*prediction_failed=*/use_motion_model);
     } else {
       tracked = Relocalise();
       stats.relocalised = tracked;
@@ -130,13 +133,14 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
   if (tracked) {
     state_ = TrackingState::kOk;
     velocity_ = *current_.T_cam_world * last_.T_cam_world->inverse();
-    // Temporary points of the motion model are not part of the map.
-    for (auto& point : current_.map_points) {
-      if (point != nullptr && point->observations.empty()) point = nullptr;
-    }
     bool need_keyframe = false;
     {
       const Map::ReadLock lock = map_->LockForReading();
+      // Temporary points of the motion model are not part of the map (observations are map
+      // data: read under the lock, the local mapper may be erasing some right now).
+      for (auto& point : current_.map_points) {
+        if (point != nullptr && point->observations.empty()) point = nullptr;
+      }
       need_keyframe = NeedNewKeyFrame(inliers);
     }
     if (need_keyframe) {
@@ -288,12 +292,21 @@ int Tracker::OptimizeCurrentPose() {
   return result.inliers;
 }
 
-bool Tracker::TrackReferenceKeyFrame() {
+bool Tracker::TrackReferenceKeyFrame(bool prediction_failed) {
+  // A culled reference hands over to its spanning-tree parent.
+  while (reference_keyframe_->bad && reference_keyframe_->parent != nullptr) {
+    reference_keyframe_ = reference_keyframe_->parent;
+  }
   std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
   std::fill(current_.outlier.begin(), current_.outlier.end(), false);
   const int matches = SearchByDescriptors(*reference_keyframe_, 0.7f, &current_);
   if (matches < 15) return false;
+  // Without a motion prior (the motion model failed: a jump, or the first frames) the last pose
+  // can be far off, and the optimisation would settle in a wrong minimum: the pose starts from a
+  // RANSAC PnP over the matches instead, and only its inliers are kept.
   current_.T_cam_world = last_.T_cam_world;
+  constexpr int kMinPnpInliers = 20;
+  if (!PoseFromPnpRansac(kMinPnpInliers) && prediction_failed) return false;
   OptimizeCurrentPose();
   current_.DiscardOutliers();
   int map_matches = 0;
@@ -308,12 +321,12 @@ bool Tracker::TrackWithMotionModel() {
   current_.T_cam_world = *velocity_ * *last_.T_cam_world;
   std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
   std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+  // Few matches in the window around the prediction mean the motion model is wrong (a jump, a
+  // sudden turn). ORB-SLAM then searches a window twice as wide, where wrong matches can add up
+  // to a consistent but wrong pose; here the reference-keyframe fallback takes over instead,
+  // whose pose comes from RANSAC over descriptor matches and does not depend on the prediction.
   constexpr double kRadius = 15.0;
-  int matches = SearchByProjection(last_, kRadius, &current_);
-  if (matches < 20) {
-    std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
-    matches = SearchByProjection(last_, 2.0 * kRadius, &current_);
-  }
+  const int matches = SearchByProjection(last_, kRadius, &current_);
   if (matches < 20) return false;
   OptimizeCurrentPose();
   current_.DiscardOutliers();
@@ -419,6 +432,43 @@ bool Tracker::TrackLocalMap(int* inliers) {
   return *inliers >= options_.min_inliers;
 }
 
+bool Tracker::PoseFromPnpRansac(int min_inliers) {
+  const cv::Mat K =
+      (cv::Mat_<double>(3, 3) << calibration_->intrinsics.fx, 0.0, calibration_->intrinsics.cx, 0.0,
+       calibration_->intrinsics.fy, calibration_->intrinsics.cy, 0.0, 0.0, 1.0);
+  std::vector<cv::Point3d> object_points;
+  std::vector<cv::Point2d> image_points;
+  std::vector<std::size_t> indices;
+  for (std::size_t i = 0; i < current_.size(); ++i) {
+    if (current_.map_points[i] == nullptr) continue;
+    const Eigen::Vector3d& p = current_.map_points[i]->p_world;
+    object_points.emplace_back(p.x(), p.y(), p.z());
+    image_points.emplace_back(current_.features->undistorted[i].x(),
+                              current_.features->undistorted[i].y());
+    indices.push_back(i);
+  }
+  cv::Mat rvec;
+  cv::Mat tvec;
+  std::vector<int> pnp_inliers;
+  const bool solved = cv::solvePnPRansac(object_points, image_points, K, cv::noArray(), rvec, tvec,
+                                         false, 300, 4.0f, 0.99, pnp_inliers, cv::SOLVEPNP_EPNP);
+  if (!solved || static_cast<int>(pnp_inliers.size()) < min_inliers) return false;
+  std::vector<bool> keep(current_.size(), false);
+  for (int k : pnp_inliers) keep[indices[static_cast<std::size_t>(k)]] = true;
+  for (std::size_t i = 0; i < current_.size(); ++i) {
+    if (!keep[i]) current_.map_points[i] = nullptr;
+  }
+  cv::Mat rotation;
+  cv::Rodrigues(rvec, rotation);
+  Eigen::Matrix3d R;
+  for (int r = 0; r < 3; ++r) {
+    for (int col = 0; col < 3; ++col) R(r, col) = rotation.at<double>(r, col);
+  }
+  current_.T_cam_world =
+      MakePose(R, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+  return true;
+}
+
 bool Tracker::Relocalise() {
   // Candidates: the keyframes whose thumbnails correlate best with the frame's.
   std::vector<std::pair<double, KeyFrame*>> ranked;
@@ -437,37 +487,7 @@ bool Tracker::Relocalise() {
     std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
     std::fill(current_.outlier.begin(), current_.outlier.end(), false);
     if (SearchByDescriptors(*candidate, 0.75f, &current_) < 15) continue;
-    std::vector<cv::Point3d> object_points;
-    std::vector<cv::Point2d> image_points;
-    std::vector<std::size_t> indices;
-    for (std::size_t i = 0; i < current_.size(); ++i) {
-      if (current_.map_points[i] == nullptr) continue;
-      const Eigen::Vector3d& p = current_.map_points[i]->p_world;
-      object_points.emplace_back(p.x(), p.y(), p.z());
-      image_points.emplace_back(current_.features->undistorted[i].x(),
-                                current_.features->undistorted[i].y());
-      indices.push_back(i);
-    }
-    cv::Mat rvec;
-    cv::Mat tvec;
-    std::vector<int> pnp_inliers;
-    const bool solved =
-        cv::solvePnPRansac(object_points, image_points, K, cv::noArray(), rvec, tvec, false, 300,
-                           4.0f, 0.99, pnp_inliers, cv::SOLVEPNP_EPNP);
-    if (!solved || pnp_inliers.size() < 10) continue;
-    std::vector<bool> keep(current_.size(), false);
-    for (int k : pnp_inliers) keep[indices[static_cast<std::size_t>(k)]] = true;
-    for (std::size_t i = 0; i < current_.size(); ++i) {
-      if (!keep[i]) current_.map_points[i] = nullptr;
-    }
-    cv::Mat rotation;
-    cv::Rodrigues(rvec, rotation);
-    Eigen::Matrix3d R;
-    for (int r = 0; r < 3; ++r) {
-      for (int col = 0; col < 3; ++col) R(r, col) = rotation.at<double>(r, col);
-    }
-    current_.T_cam_world =
-        MakePose(R, Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
+    if (!PoseFromPnpRansac(10)) continue;
     if (OptimizeCurrentPose() < 10) continue;
     current_.DiscardOutliers();
     reference_keyframe_ = candidate;

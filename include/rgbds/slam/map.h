@@ -70,7 +70,8 @@ class Map {
   // spanning tree (each to its most covisible candidate parent). The first keyframe is never
   // culled.
   void SetBad(KeyFrame* keyframe, const WriteLock& lock);
-  // Removes every keyframe and point (the objects stay alive while referenced elsewhere).
+  // Removes every keyframe and point, flagging them bad and disconnected (the objects stay alive
+  // while referenced elsewhere, so a thread still holding one adds nothing to the new map).
   void Clear(const WriteLock& lock);
 
   // --- Reads (the caller holds a read or the write lock) ---

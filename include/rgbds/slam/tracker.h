@@ -101,10 +101,15 @@ class Tracker {
   bool Initialise(const FrameData& data, FrameTrackingStats* stats);
   void UpdateLastFrame();
   void ReplaceFusedPointsInLastFrame();
-  bool TrackReferenceKeyFrame();
+  // Descriptor matches against the reference keyframe, pose from RANSAC PnP (else, unless the
+  // motion prediction just failed, from the last pose) and optimisation.
+  bool TrackReferenceKeyFrame(bool prediction_failed);
   bool TrackWithMotionModel();
   bool TrackLocalMap(int* inliers);
   bool Relocalise();
+  // EPnP RANSAC over the current matches: on success sets the pose and keeps only the inlier
+  // matches; false (nothing changed) with fewer than `min_inliers` inliers.
+  bool PoseFromPnpRansac(int min_inliers);
   void UpdateLocalMap();
   int OptimizeCurrentPose();
   bool NeedNewKeyFrame(int inliers) const;

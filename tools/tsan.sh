@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Builds the threaded SLAM tests (rgbds_slam_thread_tests: the Tracking and LocalMapping threads,
+# unit and end to end) with ThreadSanitizer into ${RGBDS_TSAN_BUILD_DIR:-build-tsan} and runs
+# them; a data race or a lock-order inversion in our code fails the run. tools/test.sh calls it
+# (RGBDS_SKIP_TSAN=1 skips it there). Only that target is built, so the run stays short.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+build_dir=${RGBDS_TSAN_BUILD_DIR:-$root/build-tsan}
+jobs=${RGBDS_JOBS:-$(nproc)}
+start=$(date +%s)
+
+# -O1 keeps the instrumented code fast enough; -g gives the reports their source lines. No
+# CMAKE_BUILD_TYPE, so that these flags are the only optimisation flags.
+cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE= \
+  -DCMAKE_CXX_FLAGS="-fsanitize=thread -O1 -g" -DCMAKE_C_FLAGS="-fsanitize=thread -O1 -g" \
+  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" \
+  -DRGBDS_BUILD_BENCHMARKS=OFF
+cmake --build "$build_dir" -j "$jobs" --target rgbds_slam_thread_tests
+
+# tools/tsan.supp names uninstrumented third-party code only; never our own.
+export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/tools/tsan.supp ${TSAN_OPTIONS:-}"
+"$build_dir/tests/slam/rgbds_slam_thread_tests"
+echo "tsan: rgbds_slam_thread_tests passed under ThreadSanitizer ($(($(date +%s) - start)) s)"

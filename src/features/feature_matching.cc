@@ -74,8 +74,16 @@ FeatureGrid::FeatureGrid(const std::vector<Eigen::Vector2f>& points, const std::
 std::vector<std::size_t> FeatureGrid::InArea(float x, float y, float radius, int min_level,
                                              int max_level) const {
   std::vector<std::size_t> indices;
+  InArea(x, y, radius, min_level, max_level, &indices);
+  return indices;
+}
+
+void FeatureGrid::InArea(float x, float y, float radius, int min_level, int max_level,
+                         std::vector<std::size_t>* found) const {
+  std::vector<std::size_t>& indices = *found;
+  indices.clear();
   if (points_.empty() || !(radius >= 0.0f)) {
-    return indices;
+    return;
   }
   // Points outside the bounds sit in the border cells, so clamping the window's cells to the grid
   // still visits every point that can be inside the window.
@@ -106,7 +114,6 @@ std::vector<std::size_t> FeatureGrid::InArea(float x, float y, float radius, int
     }
   }
   std::sort(indices.begin(), indices.end());
-  return indices;
 }
 
 void BestTwoMatches::Add(int distance, int index, int level) {

@@ -41,6 +41,12 @@ void RemoveInconsistentRotations(const RotationHistogram& histogram, Frame* curr
 
 bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world,
                      const FrameCalibration& calibration, PointProjection* projection) {
+  return ProjectIntoView(point, T_cam_world, T_cam_world.inverse().translation(), calibration,
+                         projection);
+}
+
+bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world, const Eigen::Vector3d& centre,
+                     const FrameCalibration& calibration, PointProjection* projection) {
   const Eigen::Vector3d p_cam = T_cam_world * point.p_world;
   if (p_cam.z() <= 0.0) return false;
   const RgbdIntrinsics& k = calibration.intrinsics;
@@ -48,7 +54,6 @@ bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world,
   if (!calibration.bounds.Contains(static_cast<float>(pixel.x()), static_cast<float>(pixel.y()))) {
     return false;
   }
-  const Eigen::Vector3d centre = T_cam_world.inverse().translation();
   const Eigen::Vector3d ray = point.p_world - centre;
   const double distance = ray.norm();
   if (distance < 0.8 * point.min_distance || distance > 1.2 * point.max_distance) return false;
@@ -76,6 +81,7 @@ int SearchByProjection(const Frame& last, double radius_factor, Frame* current) 
   RotationHistogram histogram;
   int matches = 0;
   const FrameFeatures& current_features = *current->features;
+  std::vector<std::size_t> candidates;
   for (std::size_t i = 0; i < last.size(); ++i) {
     const auto& point = last.map_points[i];
     if (point == nullptr || last.outlier[i]) continue;
@@ -98,9 +104,8 @@ int SearchByProjection(const Frame& last, double radius_factor, Frame* current) 
       min_level = 0;
       max_level = last_level;
     }
-    const std::vector<std::size_t> candidates =
-        current_features.grid.InArea(static_cast<float>(pixel.x()), static_cast<float>(pixel.y()),
-                                     static_cast<float>(radius), min_level, max_level);
+    current_features.grid.InArea(static_cast<float>(pixel.x()), static_cast<float>(pixel.y()),
+                                 static_cast<float>(radius), min_level, max_level, &candidates);
     if (candidates.empty()) continue;
     const double u_right = pixel.x() - k.bf / p_cam.z();
     const std::uint8_t* descriptor = point->descriptor.ptr<std::uint8_t>();
@@ -135,14 +140,15 @@ int SearchLocalPoints(
   const FrameCalibration& calibration = *current->calibration;
   const FrameFeatures& current_features = *current->features;
   int matches = 0;
+  std::vector<std::size_t> candidates;
   for (const auto& [point, projection] : points) {
     if (point->bad) continue;
     const double window = projection.view_cos > 0.998 ? 2.5 : 4.0;
     const double radius = radius_factor * window *
                           calibration.scale_factors[static_cast<std::size_t>(projection.level)];
-    const std::vector<std::size_t> candidates = current_features.grid.InArea(
+    current_features.grid.InArea(
         static_cast<float>(projection.pixel.x()), static_cast<float>(projection.pixel.y()),
-        static_cast<float>(radius), projection.level - 1, projection.level);
+        static_cast<float>(radius), projection.level - 1, projection.level, &candidates);
     if (candidates.empty()) continue;
     const std::uint8_t* descriptor = point->descriptor.ptr<std::uint8_t>();
     BestTwoMatches best;
@@ -286,15 +292,19 @@ int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& point
   const FrameCalibration& calibration = *keyframe->calibration;
   const FrameFeatures& features = *keyframe->features;
   int fused = 0;
+  const Eigen::Vector3d centre = keyframe->CameraCentre();
+  std::vector<std::size_t> candidates;
   for (const auto& point : points) {
     if (point == nullptr || point->bad || point->observations.count(keyframe) != 0) continue;
     PointProjection projection;
-    if (!ProjectIntoView(*point, keyframe->T_cam_world, calibration, &projection)) continue;
+    if (!ProjectIntoView(*point, keyframe->T_cam_world, centre, calibration, &projection)) {
+      continue;
+    }
     const double radius =
         radius_factor * calibration.scale_factors[static_cast<std::size_t>(projection.level)];
-    const std::vector<std::size_t> candidates =
-        features.grid.InArea(static_cast<float>(projection.pixel.x()),
-                             static_cast<float>(projection.pixel.y()), static_cast<float>(radius));
+    features.grid.InArea(static_cast<float>(projection.pixel.x()),
+                         static_cast<float>(projection.pixel.y()), static_cast<float>(radius), -1,
+                         -1, &candidates);
     const std::uint8_t* descriptor = point->descriptor.ptr<std::uint8_t>();
     int best_distance = 256;
     int best_index = -1;

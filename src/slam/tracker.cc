@@ -257,7 +257,8 @@ void Tracker::UpdateLastFrame() {
     if (existing == nullptr || existing->observations.empty()) {
       auto point = std::make_shared<MapPoint>(
           -1, T_world_last * features.PointInCamera(i, calibration_->intrinsics), -1);
-      point->descriptor = features.descriptors.row(static_cast<int>(i)).clone();
+      // A header on the frame's descriptor row (shared, immutable data): no copy.
+      point->descriptor = features.descriptors.row(static_cast<int>(i));
       last_.map_points[i] = std::move(point);
       last_.outlier[i] = false;
     }
@@ -404,10 +405,13 @@ bool Tracker::TrackLocalMap(int* inliers) {
   }
   std::vector<std::pair<std::shared_ptr<MapPoint>, PointProjection>> in_view;
   in_view.reserve(local_points_.size());
+  const Eigen::Vector3d centre = current_.CameraCentre();
   for (const auto& point : local_points_) {
     if (point->last_frame_seen == current_.id || point->bad) continue;
     PointProjection projection;
-    if (!ProjectIntoView(*point, *current_.T_cam_world, *calibration_, &projection)) continue;
+    if (!ProjectIntoView(*point, *current_.T_cam_world, centre, *calibration_, &projection)) {
+      continue;
+    }
     ++point->visible;
     in_view.emplace_back(point, projection);
   }

@@ -65,6 +65,10 @@ class FeatureGrid {
   // a negative bound is open.
   std::vector<std::size_t> InArea(float x, float y, float radius, int min_level = -1,
                                   int max_level = -1) const;
+  // The same into `indices` (cleared first), so that a caller searching many windows reuses one
+  // buffer instead of allocating per window.
+  void InArea(float x, float y, float radius, int min_level, int max_level,
+              std::vector<std::size_t>* indices) const;
 
   std::size_t size() const { return points_.size(); }
 

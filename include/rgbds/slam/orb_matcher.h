@@ -29,6 +29,9 @@ struct PointProjection {
 // scale-invariance range or seen at more than 60 degrees from its mean viewing direction.
 bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world,
                      const FrameCalibration& calibration, PointProjection* projection);
+// The same with the camera centre (T_cam_world^-1 translation) given, for loops over many points.
+bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world, const Eigen::Vector3d& centre,
+                     const FrameCalibration& calibration, PointProjection* projection);
 
 // Motion-model tracking: the last frame's matched points projected into `current` (at its
 // predicted pose) and matched in a window of radius_factor * scale of the last keypoint's level;

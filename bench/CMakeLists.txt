@@ -30,6 +30,6 @@ target_link_libraries(rgbds_optim_benchmark PRIVATE rgbds_slam_optim benchmark::
 rgbds_target_defaults(rgbds_optim_benchmark)
 
 add_executable(rgbds_tracking_benchmark tracking_benchmark.cc)
-target_link_libraries(rgbds_tracking_benchmark PRIVATE rgbds_slam_core rgbds_io CLI11::CLI11
+target_link_libraries(rgbds_tracking_benchmark PRIVATE rgbds_slam_core rgbds_eval rgbds_io CLI11::CLI11
                       opencv_imgproc opencv_features2d)
 rgbds_target_defaults(rgbds_tracking_benchmark)

@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <numeric>
 #include <optional>
 #include <string>
 #include <vector>
@@ -22,6 +21,7 @@
 
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
+#include "rgbds/eval/timing_summary.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/slam/local_mapper.h"
 #include "rgbds/slam/map.h"
@@ -30,20 +30,20 @@
 
 namespace {
 
-struct Summary {
-  double median = 0.0;
-  double mean = 0.0;
-  double p95 = 0.0;
-};
+// Median, mean and p95 of per-frame figures, as the evaluation reports tracking times.
+rgbds::TimingSummary Summarise(const std::vector<double>& values) {
+  rgbds::RunTiming timing;
+  timing.tracking_ms = values;
+  return rgbds::SummariseTiming(timing);
+}
 
-Summary Summarise(std::vector<double> values) {
-  Summary summary;
-  if (values.empty()) return summary;
-  std::sort(values.begin(), values.end());
-  summary.median = values[values.size() / 2];
-  summary.mean = std::accumulate(values.begin(), values.end(), 0.0) / values.size();
-  summary.p95 = values[std::min(values.size() - 1, (values.size() * 95) / 100)];
-  return summary;
+// One row of the table; returns the median.
+double PrintRow(const char* label, const std::vector<double>& values) {
+  const rgbds::TimingSummary summary = Summarise(values);
+  fmt::print("{:<34} {:>10.2f} {:>10.2f} {:>10.2f}\n", label,
+             summary.tracking_ms_median.value_or(0.0), summary.tracking_ms_mean.value_or(0.0),
+             summary.tracking_ms_p95.value_or(0.0));
+  return summary.tracking_ms_median.value_or(0.0);
 }
 
 }  // namespace
@@ -99,26 +99,15 @@ int main(int argc, char** argv) {
       ratio.push_back(tracker_ms.back() / orb_ms.back());
       tracked += stats.state == rgbds::slam::TrackingState::kOk ? 1 : 0;
     }
-    const Summary orb_summary = Summarise(orb_ms);
-    const Summary tracker_summary = Summarise(tracker_ms);
-    const Summary ratio_summary = Summarise(ratio);
     fmt::print("{} frames of {} ({} tracked), {} features\n", frames, dataset_dir, tracked,
                orb.n_features);
     fmt::print("{:<34} {:>10} {:>10} {:>10}\n", "per frame (ms)", "median", "mean", "p95");
-    fmt::print("{:<34} {:>10.2f} {:>10.2f} {:>10.2f}\n", "cv::ORB detect+compute",
-               orb_summary.median, orb_summary.mean, orb_summary.p95);
-    fmt::print("{:<34} {:>10.2f} {:>10.2f} {:>10.2f}\n", "tracker (extraction + tracking)",
-               tracker_summary.median, tracker_summary.mean, tracker_summary.p95);
-    const Summary extraction_summary = Summarise(extraction_ms);
-    const Summary matching_summary = Summarise(matching_ms);
-    fmt::print("{:<34} {:>10.2f} {:>10.2f} {:>10.2f}\n", "  of which ORB extraction + depth",
-               extraction_summary.median, extraction_summary.mean, extraction_summary.p95);
-    fmt::print("{:<34} {:>10.2f} {:>10.2f} {:>10.2f}\n", "  of which tracking",
-               matching_summary.median, matching_summary.mean, matching_summary.p95);
-    fmt::print("{:<34} {:>10.2f} {:>10.2f} {:>10.2f}\n", "ratio tracker / cv::ORB (per frame)",
-               ratio_summary.median, ratio_summary.mean, ratio_summary.p95);
-    fmt::print("ratio of the medians: {:.2f} (target <= 2)\n",
-               tracker_summary.median / orb_summary.median);
+    const double orb_median = PrintRow("cv::ORB detect+compute", orb_ms);
+    const double tracker_median = PrintRow("tracker (extraction + tracking)", tracker_ms);
+    PrintRow("  of which ORB extraction + depth", extraction_ms);
+    PrintRow("  of which tracking", matching_ms);
+    PrintRow("ratio tracker / cv::ORB (per frame)", ratio);
+    fmt::print("ratio of the medians: {:.2f} (target <= 2)\n", tracker_median / orb_median);
   } catch (const rgbds::Error& error) {
     std::fprintf(stderr, "rgbds_tracking_benchmark: %s\n", error.what());
     return 1;

@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <numeric>
 #include <optional>
 #include <string>
 #include <vector>
@@ -18,6 +17,7 @@
 #include "commands.h"
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
+#include "rgbds/eval/timing_summary.h"
 #include "rgbds/io/trajectory_io.h"
 #include "rgbds/slam/global_bundle_adjustment.h"
 #include "rgbds/slam/local_mapper.h"
@@ -38,16 +38,6 @@ struct TrackArguments {
   bool no_eval = false;
   int final_ba_iterations = 20;
 };
-
-double Percentile(std::vector<double> values, double fraction) {
-  if (values.empty()) return 0.0;
-  std::sort(values.begin(), values.end());
-  const double position = fraction * static_cast<double>(values.size() - 1);
-  const auto below = static_cast<std::size_t>(std::floor(position));
-  const std::size_t above = std::min(below + 1, values.size() - 1);
-  const double weight = position - static_cast<double>(below);
-  return values[below] * (1.0 - weight) + values[above] * weight;
-}
 
 void WriteFrameStatistics(const std::filesystem::path& path,
                           const std::vector<slam::FrameTrackingStats>& frames) {
@@ -176,17 +166,16 @@ int RunTrack(const TrackArguments& arguments) {
   WriteFileAtomically(out_dir / "timing.json",
                       [&timing](std::ostream& file) { file << timing.dump(2) << "\n"; });
 
-  const double mean_ms = per_frame_ms.empty()
-                             ? 0.0
-                             : std::accumulate(per_frame_ms.begin(), per_frame_ms.end(), 0.0) /
-                                   static_cast<double>(per_frame_ms.size());
+  RunTiming run_timing;
+  run_timing.tracking_ms = per_frame_ms;
+  const TimingSummary speed = SummariseTiming(run_timing);
   fmt::print(
       "track: {} frames, {} tracked, {} not tracked, {} relocalised; {} keyframes ({} culled), "
       "{} map points; tracking thread per frame: median {:.1f} ms, mean {:.1f} ms, p95 {:.1f} ms; "
       "local mapping {:.1f} ms per keyframe\n",
       frame_stats.size(), frame_stats.size() - lost, lost, relocalised, keyframes.size(),
-      mapping_stats.culled_keyframes, points.size(), Percentile(per_frame_ms, 0.5), mean_ms,
-      Percentile(per_frame_ms, 0.95),
+      mapping_stats.culled_keyframes, points.size(), speed.tracking_ms_median.value_or(0.0),
+      speed.tracking_ms_mean.value_or(0.0), speed.tracking_ms_p95.value_or(0.0),
       mapping_stats.keyframes > 0
           ? mapping_stats.milliseconds / static_cast<double>(mapping_stats.keyframes)
           : 0.0);

@@ -1,5 +1,6 @@
 #include "rgbds/slam/frame.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -27,11 +28,8 @@ std::shared_ptr<const FrameCalibration> FrameCalibration::Make(
   return calibration;
 }
 
-Eigen::Vector3d FrameFeatures::PointInCamera(std::size_t i,
-                                             const RgbdIntrinsics& intrinsics) const {
-  const double z = depth[i];
-  return {(undistorted[i].x() - intrinsics.cx) * z / intrinsics.fx,
-          (undistorted[i].y() - intrinsics.cy) * z / intrinsics.fy, z};
+Eigen::Vector3d FrameFeatures::PointInCamera(std::size_t i, const PinholeCamera& camera) const {
+  return camera.BackProject(undistorted[i].cast<double>(), depth[i]);
 }
 
 std::shared_ptr<const FrameFeatures> ExtractFrameFeatures(const FrameCalibration& calibration,
@@ -80,6 +78,11 @@ std::shared_ptr<const FrameFeatures> ExtractFrameFeatures(const FrameCalibration
   const double norm = cv::norm(result->thumbnail);
   if (norm > 0.0) result->thumbnail /= norm;
   return result;
+}
+
+void Frame::ClearMatches() {
+  std::fill(map_points.begin(), map_points.end(), nullptr);
+  std::fill(outlier.begin(), outlier.end(), false);
 }
 
 int Frame::DiscardOutliers() {

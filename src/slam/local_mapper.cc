@@ -29,12 +29,11 @@ bool ReprojectsWell(const KeyFrame& keyframe, std::size_t index, const Eigen::Ve
   const FrameFeatures& features = *keyframe.features;
   const double sigma2 =
       calibration.level_sigma2[static_cast<std::size_t>(features.keypoints[index].octave)];
-  const double u = k.fx * p_cam.x() / p_cam.z() + k.cx;
-  const double v = k.fy * p_cam.y() / p_cam.z() + k.cy;
-  const double eu = u - features.undistorted[index].x();
-  const double ev = v - features.undistorted[index].y();
+  const Eigen::Vector2d pixel = calibration.camera.Project(p_cam);
+  const double eu = pixel.x() - features.undistorted[index].x();
+  const double ev = pixel.y() - features.undistorted[index].y();
   if (!features.HasDepth(index)) return eu * eu + ev * ev <= kChi2Mono * sigma2;
-  const double er = u - k.bf / p_cam.z() - features.u_right[index];
+  const double er = pixel.x() - k.bf / p_cam.z() - features.u_right[index];
   return eu * eu + ev * ev + er * er <= kChi2Rgbd * sigma2;
 }
 

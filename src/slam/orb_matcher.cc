@@ -24,10 +24,6 @@ bool IsFree(const Frame& frame, std::size_t index) {
   return point == nullptr || point->observations.empty();
 }
 
-Eigen::Vector2d ProjectPixel(const RgbdIntrinsics& k, const Eigen::Vector3d& p_cam) {
-  return {k.fx * p_cam.x() / p_cam.z() + k.cx, k.fy * p_cam.y() / p_cam.z() + k.cy};
-}
-
 void RemoveInconsistentRotations(const RotationHistogram& histogram, Frame* current, int* count) {
   for (int index : histogram.Inconsistent()) {
     if (current->map_points[static_cast<std::size_t>(index)] != nullptr) {
@@ -50,7 +46,7 @@ bool ProjectIntoView(const MapPoint& point, const Pose& T_cam_world, const Eigen
   const Eigen::Vector3d p_cam = T_cam_world * point.p_world;
   if (p_cam.z() <= 0.0) return false;
   const RgbdIntrinsics& k = calibration.intrinsics;
-  const Eigen::Vector2d pixel = ProjectPixel(k, p_cam);
+  const Eigen::Vector2d pixel = calibration.camera.Project(p_cam);
   if (!calibration.bounds.Contains(static_cast<float>(pixel.x()), static_cast<float>(pixel.y()))) {
     return false;
   }
@@ -87,7 +83,7 @@ int SearchByProjection(const Frame& last, double radius_factor, Frame* current) 
     if (point == nullptr || last.outlier[i]) continue;
     const Eigen::Vector3d p_cam = T_cw * point->p_world;
     if (p_cam.z() <= 0.0) continue;
-    const Eigen::Vector2d pixel = ProjectPixel(k, p_cam);
+    const Eigen::Vector2d pixel = calibration.camera.Project(p_cam);
     if (!calibration.bounds.Contains(static_cast<float>(pixel.x()),
                                      static_cast<float>(pixel.y()))) {
       continue;
@@ -207,14 +203,7 @@ int SearchByDescriptors(const KeyFrame& keyframe, float ratio, Frame* current) {
 
 std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const KeyFrame& b) {
   const FrameCalibration& calibration = *a.calibration;
-  const Eigen::Matrix3d K = [&] {
-    Eigen::Matrix3d m = Eigen::Matrix3d::Identity();
-    m(0, 0) = calibration.intrinsics.fx;
-    m(1, 1) = calibration.intrinsics.fy;
-    m(0, 2) = calibration.intrinsics.cx;
-    m(1, 2) = calibration.intrinsics.cy;
-    return m;
-  }();
+  const Eigen::Matrix3d K = calibration.camera.K();
   // Fundamental matrix F_ba: x_b^T F_ba x_a = 0.
   const Pose T_b_a = b.T_cam_world * a.T_world_cam();
   const Eigen::Vector3d t = T_b_a.translation();
@@ -226,7 +215,7 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const
   const Eigen::Vector3d centre_a_in_b = T_b_a.translation();
   Eigen::Vector2d epipole(-1e9, -1e9);
   if (centre_a_in_b.z() > 1e-9) {
-    epipole = ProjectPixel(calibration.intrinsics, centre_a_in_b);
+    epipole = calibration.camera.Project(centre_a_in_b);
   }
 
   const FrameFeatures& fa = *a.features;

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "rgbds/core/error.h"
@@ -192,7 +193,7 @@ bool Tracker::Initialise(const FrameData& data, FrameTrackingStats* stats) {
     keyframe = map_->AddKeyFrame(std::move(created), lock);
     for (std::size_t i = 0; i < current_.size(); ++i) {
       if (!current_.features->HasDepth(i)) continue;
-      const Eigen::Vector3d p_world = current_.features->PointInCamera(i, calibration_->intrinsics);
+      const Eigen::Vector3d p_world = current_.features->PointInCamera(i, calibration_->camera);
       current_.map_points[i] = map_->CreateMapPoint(p_world, keyframe, static_cast<int>(i), lock);
     }
   }
@@ -256,7 +257,7 @@ void Tracker::UpdateLastFrame() {
     const auto& existing = last_.map_points[i];
     if (existing == nullptr || existing->observations.empty()) {
       auto point = std::make_shared<MapPoint>(
-          -1, T_world_last * features.PointInCamera(i, calibration_->intrinsics), -1);
+          -1, T_world_last * features.PointInCamera(i, calibration_->camera), -1);
       // A header on the frame's descriptor row (shared, immutable data): no copy.
       point->descriptor = features.descriptors.row(static_cast<int>(i));
       last_.map_points[i] = std::move(point);
@@ -293,13 +294,22 @@ int Tracker::OptimizeCurrentPose() {
   return result.inliers;
 }
 
+int Tracker::OptimizeAndKeepInliers() {
+  OptimizeCurrentPose();
+  current_.DiscardOutliers();
+  int map_matches = 0;
+  for (const auto& point : current_.map_points) {
+    if (point != nullptr && !point->observations.empty()) ++map_matches;
+  }
+  return map_matches;
+}
+
 bool Tracker::TrackReferenceKeyFrame(bool prediction_failed) {
   // A culled reference hands over to its spanning-tree parent.
   while (reference_keyframe_->bad && reference_keyframe_->parent != nullptr) {
     reference_keyframe_ = reference_keyframe_->parent;
   }
-  std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
-  std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+  current_.ClearMatches();
   const int matches = SearchByDescriptors(*reference_keyframe_, 0.7f, &current_);
   if (matches < 15) return false;
   // Without a motion prior (the motion model failed: a jump, or the first frames) the last pose
@@ -308,20 +318,13 @@ bool Tracker::TrackReferenceKeyFrame(bool prediction_failed) {
   current_.T_cam_world = last_.T_cam_world;
   constexpr int kMinPnpInliers = 20;
   if (!PoseFromPnpRansac(kMinPnpInliers) && prediction_failed) return false;
-  OptimizeCurrentPose();
-  current_.DiscardOutliers();
-  int map_matches = 0;
-  for (const auto& point : current_.map_points) {
-    if (point != nullptr && !point->observations.empty()) ++map_matches;
-  }
-  return map_matches >= 10;
+  return OptimizeAndKeepInliers() >= 10;
 }
 
 bool Tracker::TrackWithMotionModel() {
   UpdateLastFrame();
   current_.T_cam_world = *velocity_ * *last_.T_cam_world;
-  std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
-  std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+  current_.ClearMatches();
   // Few matches in the window around the prediction mean the motion model is wrong (a jump, a
   // sudden turn). ORB-SLAM then searches a window twice as wide, where wrong matches can add up
   // to a consistent but wrong pose; here the reference-keyframe fallback takes over instead,
@@ -329,13 +332,7 @@ bool Tracker::TrackWithMotionModel() {
   constexpr double kRadius = 15.0;
   const int matches = SearchByProjection(last_, kRadius, &current_);
   if (matches < 20) return false;
-  OptimizeCurrentPose();
-  current_.DiscardOutliers();
-  int map_matches = 0;
-  for (const auto& point : current_.map_points) {
-    if (point != nullptr && !point->observations.empty()) ++map_matches;
-  }
-  return map_matches >= 10;
+  return OptimizeAndKeepInliers() >= 10;
 }
 
 void Tracker::UpdateLocalMap() {
@@ -437,9 +434,8 @@ bool Tracker::TrackLocalMap(int* inliers) {
 }
 
 bool Tracker::PoseFromPnpRansac(int min_inliers) {
-  const cv::Mat K =
-      (cv::Mat_<double>(3, 3) << calibration_->intrinsics.fx, 0.0, calibration_->intrinsics.cx, 0.0,
-       calibration_->intrinsics.fy, calibration_->intrinsics.cy, 0.0, 0.0, 1.0);
+  cv::Mat K;
+  cv::eigen2cv(calibration_->camera.K(), K);
   std::vector<cv::Point3d> object_points;
   std::vector<cv::Point2d> image_points;
   std::vector<std::size_t> indices;
@@ -483,13 +479,9 @@ bool Tracker::Relocalise() {
     return a.first != b.first ? a.first > b.first : a.second->id < b.second->id;
   });
   constexpr std::size_t kCandidates = 5;
-  const cv::Mat K =
-      (cv::Mat_<double>(3, 3) << calibration_->intrinsics.fx, 0.0, calibration_->intrinsics.cx, 0.0,
-       calibration_->intrinsics.fy, calibration_->intrinsics.cy, 0.0, 0.0, 1.0);
   for (std::size_t c = 0; c < std::min(kCandidates, ranked.size()); ++c) {
     KeyFrame* candidate = ranked[c].second;
-    std::fill(current_.map_points.begin(), current_.map_points.end(), nullptr);
-    std::fill(current_.outlier.begin(), current_.outlier.end(), false);
+    current_.ClearMatches();
     if (SearchByDescriptors(*candidate, 0.75f, &current_) < 15) continue;
     if (!PoseFromPnpRansac(10)) continue;
     if (OptimizeCurrentPose() < 10) continue;
@@ -556,7 +548,7 @@ void Tracker::CreateNewKeyFrame(const FrameData& data) {
     for (std::size_t i : IndicesByDepth(*current_.features)) {
       if (keyframe->map_points[i] == nullptr) {
         const Eigen::Vector3d p_world =
-            T_world_cam * current_.features->PointInCamera(i, calibration_->intrinsics);
+            T_world_cam * current_.features->PointInCamera(i, calibration_->camera);
         current_.map_points[i] = map_->CreateMapPoint(p_world, keyframe, static_cast<int>(i), lock);
         current_.outlier[i] = false;
       }

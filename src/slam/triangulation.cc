@@ -59,9 +59,9 @@ std::optional<Eigen::Vector3d> TriangulateRgbdPair(const KeyFrame& a, std::size_
   if (rays_cos < depth_cos && rays_cos > 0.0 && (any_depth || rays_cos < 0.9998)) {
     p_world = TriangulateLinear(a.T_cam_world, normalised_a, b.T_cam_world, normalised_b);
   } else if (depth_cos_a < depth_cos_b) {
-    p_world = a.T_world_cam() * a.features->PointInCamera(index_a, a.calibration->intrinsics);
+    p_world = a.T_world_cam() * a.features->PointInCamera(index_a, a.calibration->camera);
   } else if (depth_cos_b < depth_cos_a) {
-    p_world = b.T_world_cam() * b.features->PointInCamera(index_b, b.calibration->intrinsics);
+    p_world = b.T_world_cam() * b.features->PointInCamera(index_b, b.calibration->camera);
   }
   if (!p_world) return std::nullopt;
   if ((a.T_cam_world * *p_world).z() <= 0.0 || (b.T_cam_world * *p_world).z() <= 0.0) {

@@ -197,7 +197,7 @@ TEST(TriangulateRgbdPair, TinyParallaxWithDepthBackProjectsTheCloserKeypoint) {
       TriangulateRgbdPair(*pair.a, 0, *pair.b, 0, test_support::kBaseline);
   ASSERT_TRUE(point.has_value());
   const Eigen::Vector3d expected =
-      pair.b->T_world_cam() * pair.b->features->PointInCamera(0, pair.b->calibration->intrinsics);
+      pair.b->T_world_cam() * pair.b->features->PointInCamera(0, pair.b->calibration->camera);
   EXPECT_LT((*point - expected).norm(), 1e-9);
   EXPECT_NEAR((b * *point).z(), 2.1, 1e-6);
 

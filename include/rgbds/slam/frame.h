@@ -57,7 +57,7 @@ struct FrameFeatures {
   std::size_t size() const { return keypoints.size(); }
   bool HasDepth(std::size_t i) const { return depth[i] > 0.0f; }
   // The keypoint back-projected with its depth into the camera frame (HasDepth(i) must hold).
-  Eigen::Vector3d PointInCamera(std::size_t i, const RgbdIntrinsics& intrinsics) const;
+  Eigen::Vector3d PointInCamera(std::size_t i, const PinholeCamera& camera) const;
 };
 
 // Extracts ORB features from an RGB (CV_8UC3) or grey image and looks their depth up in `depth`
@@ -84,6 +84,8 @@ struct Frame {
   Eigen::Vector3d CameraCentre() const { return T_cam_world->inverse().translation(); }
   // Drops the matches flagged as outliers; returns how many matches remain.
   int DiscardOutliers();
+  // Drops every match (and outlier flag).
+  void ClearMatches();
 };
 
 }  // namespace rgbds::slam

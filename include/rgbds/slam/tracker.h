@@ -112,6 +112,9 @@ class Tracker {
   bool PoseFromPnpRansac(int min_inliers);
   void UpdateLocalMap();
   int OptimizeCurrentPose();
+  // OptimizeCurrentPose(), then drops the outlier matches; returns the remaining matches to map
+  // points (temporary motion-model points not counted).
+  int OptimizeAndKeepInliers();
   bool NeedNewKeyFrame(int inliers) const;
   void CreateNewKeyFrame(const FrameData& data);
   KeyFrameImages ImagesOf(const FrameData& data) const;

@@ -33,3 +33,8 @@ add_executable(rgbds_tracking_benchmark tracking_benchmark.cc)
 target_link_libraries(rgbds_tracking_benchmark PRIVATE rgbds_slam_core rgbds_eval rgbds_io CLI11::CLI11
                       opencv_imgproc opencv_features2d)
 rgbds_target_defaults(rgbds_tracking_benchmark)
+
+add_executable(rgbds_vocabulary_benchmark vocabulary_benchmark.cc)
+target_link_libraries(rgbds_vocabulary_benchmark PRIVATE rgbds_features rgbds_synth rgbds_io
+                      benchmark::benchmark opencv_imgproc)
+rgbds_target_defaults(rgbds_vocabulary_benchmark)

@@ -1,5 +1,6 @@
 // Figures of the SLAM optimisation problems on synthetic RGB-D data: the pose-only problem that
-// tracking solves twice per frame, and a local bundle adjustment of ORB-SLAM's usual window.
+// tracking solves twice per frame, a local bundle adjustment of ORB-SLAM's usual window, the
+// essential-graph optimisation of a loop closure and the 3D-3D RANSAC that verifies the loop.
 //
 //   build/bench/rgbds_optim_benchmark --benchmark_repetitions=3
 #include <cmath>
@@ -9,7 +10,9 @@
 #include <Eigen/Geometry>
 
 #include "rgbds/slam/optim/local_bundle_adjustment.h"
+#include "rgbds/slam/optim/pose_graph_optimization.h"
 #include "rgbds/slam/optim/pose_optimization.h"
+#include "rgbds/slam/optim/rigid_registration.h"
 
 namespace rgbds::slam {
 namespace {
@@ -181,6 +184,130 @@ BENCHMARK(BM_LocalBundleAdjustment)
     ->Args({10, 5, 2000, 2})
     ->Args({20, 10, 4000, 1})
     ->Unit(benchmark::kMillisecond);
+
+// An essential graph at loop closure: `num_vertices` keyframes around a circle of 0.05 m per
+// keyframe of circumference, looking at its centre; edges k -> k+1 ... k+5 (each keyframe in
+// about 10: spanning tree and strong covisibility) with 1 mm / 0.05 degrees of noise, and 5 loop
+// edges between the last keyframes and the first ones, exact. The initial poses chain the true
+// odometry with a bias of 1 mm and 0.03 degrees per keyframe. Keyframe 0 is fixed.
+struct EssentialGraph {
+  std::vector<PoseGraphEdge> edges;
+  std::vector<bool> fixed;
+  std::vector<Pose> T_cam_world;
+};
+
+EssentialGraph MakeEssentialGraph(int num_vertices) {
+  constexpr int kSpan = 5;
+  std::mt19937 random(13);
+  const double radius = 0.05 * num_vertices / (2.0 * kPi);
+  std::vector<Pose> truth;
+  for (int k = 0; k < num_vertices; ++k) {
+    const double angle = 2.0 * kPi * k / num_vertices;
+    const Eigen::Vector3d centre(radius * std::cos(angle), 0.2 * std::sin(5.0 * angle),
+                                 radius * std::sin(angle));
+    const Eigen::Vector3d z_axis = -centre.normalized();
+    const Eigen::Vector3d x_axis = z_axis.cross(Eigen::Vector3d::UnitY()).normalized();
+    Eigen::Matrix3d R_world_cam;
+    R_world_cam << x_axis, z_axis.cross(x_axis), z_axis;
+    truth.push_back(MakePose(R_world_cam, centre).inverse());
+  }
+  EssentialGraph graph;
+  const auto add_edge = [&](int from, int to, double noise) {
+    PoseGraphEdge edge;
+    edge.from = from;
+    edge.to = to;
+    edge.T_from_to = truth[from] * truth[to].inverse();
+    if (noise > 0.0)
+      edge.T_from_to = SmallMotion(1e-3, 0.05 * kPi / 180.0, random) * edge.T_from_to;
+    graph.edges.push_back(edge);
+  };
+  for (int k = 0; k < num_vertices; ++k) {
+    for (int span = 1; span <= kSpan && k + span < num_vertices; ++span) add_edge(k, k + span, 1.0);
+  }
+  for (int k = 0; k < 5; ++k) add_edge(num_vertices - 1 - k, k, 0.0);
+  const Pose bias =
+      MakePose(Eigen::AngleAxisd(0.03 * kPi / 180.0, Eigen::Vector3d(0.3, 1.0, 0.2).normalized())
+                   .toRotationMatrix(),
+               Eigen::Vector3d(0.6, 0.5, -0.6) * 1e-3);
+  graph.T_cam_world.push_back(truth[0]);
+  for (int k = 0; k + 1 < num_vertices; ++k) {
+    const Pose odometry = truth[k] * truth[k + 1].inverse();
+    graph.T_cam_world.push_back((odometry * bias).inverse() * graph.T_cam_world[k]);
+  }
+  graph.fixed.assign(num_vertices, false);
+  graph.fixed[0] = true;
+  return graph;
+}
+
+// Args: {vertices}.
+void BM_OptimizePoseGraph(benchmark::State& state) {
+  const EssentialGraph graph = MakeEssentialGraph(static_cast<int>(state.range(0)));
+  PoseGraphResult result;
+  for (auto _ : state) {
+    std::vector<Pose> T_cam_world = graph.T_cam_world;
+    result = OptimizePoseGraph(graph.edges, graph.fixed, &T_cam_world);
+    benchmark::DoNotOptimize(T_cam_world.data());
+  }
+  state.counters["edges"] = static_cast<double>(graph.edges.size());
+  state.counters["iterations"] = result.iterations;
+  state.counters["cost_ratio"] = result.final_cost / result.initial_cost;
+}
+// Process CPU time: a sparse Cholesky library may run threads of its own (CHOLMOD's supernodal
+// factorisation does, with OpenMP).
+BENCHMARK(BM_OptimizePoseGraph)
+    ->ArgNames({"vertices"})
+    ->MeasureProcessCPUTime()
+    ->Arg(100)
+    ->Arg(400)
+    ->Unit(benchmark::kMillisecond);
+
+// Loop verification: `count` matched points 1 to 5 m deep in the current keyframe (b) and the
+// loop candidate (a), 3 mm of noise per axis per metre of depth, bounds of 3.5 sigma, a fraction
+// `outliers` of wrong matches.
+struct PointMatches {
+  std::vector<Eigen::Vector3d> a;
+  std::vector<Eigen::Vector3d> b;
+  std::vector<double> max_error;
+};
+
+PointMatches MakePointMatches(int count, double outlier_ratio) {
+  std::mt19937 random(17);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  const Pose T_a_b = SmallMotion(0.4, 25.0 * kPi / 180.0, random);
+  const auto random_point = [&]() {
+    const double depth = 1.0 + 4.0 * unit(random);
+    return Eigen::Vector3d(0.58 * depth * (2.0 * unit(random) - 1.0),
+                           0.41 * depth * (2.0 * unit(random) - 1.0), depth);
+  };
+  PointMatches matches;
+  for (int i = 0; i < count; ++i) {
+    const Eigen::Vector3d b = random_point();
+    const double sigma = 3e-3 * b.z();
+    const Eigen::Vector3d a = T_a_b * (unit(random) < outlier_ratio ? random_point() : b);
+    matches.b.push_back(b);
+    matches.a.push_back(a + sigma * Eigen::Vector3d(noise(random), noise(random), noise(random)));
+    matches.max_error.push_back(3.5 * sigma);
+  }
+  return matches;
+}
+
+// Args: {pairs, outlier percentage}.
+void BM_RegisterRigidRansac(benchmark::State& state) {
+  const PointMatches matches = MakePointMatches(static_cast<int>(state.range(0)),
+                                                0.01 * static_cast<double>(state.range(1)));
+  RigidRegistration registration;
+  for (auto _ : state) {
+    registration = RegisterRigidRansac(matches.a, matches.b, matches.max_error);
+    benchmark::DoNotOptimize(registration.T_a_b);
+  }
+  state.counters["inliers"] = registration.inlier_count;
+  state.counters["iterations"] = registration.iterations;
+}
+BENCHMARK(BM_RegisterRigidRansac)
+    ->ArgNames({"pairs", "outlier_pct"})
+    ->Args({200, 50})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace rgbds::slam

@@ -180,7 +180,9 @@ int RunMap(const MapArguments& arguments) {
   // seconds rather than after the run.
   std::optional<Settings> settings;
   const std::unique_ptr<Dataset> dataset = arguments.dataset.Open(&settings);
-  const GaussianOptions& gaussian = settings->gaussian;
+  // Without --config: the settings' defaults (the dataset gave the camera).
+  const Settings effective_settings = settings.value_or(Settings{});
+  const GaussianOptions& gaussian = effective_settings.gaussian;
   GaussianMapperOptions mapper_options = GaussianMapperOptions::FromSettings(gaussian);
   mapper_options.seed = arguments.seed;
   mapper_options.threads = arguments.threads;
@@ -207,7 +209,7 @@ int RunMap(const MapArguments& arguments) {
   const FramePoses poses = arguments.poses == "gt"
                                ? GroundTruthPoses(*dataset, frames)
                                : AssociatedPoses(*dataset, frames, arguments.poses,
-                                                 settings->dataset.max_time_difference);
+                                                 effective_settings.dataset.max_time_difference);
   std::optional<RunEvaluationOptions> evaluation_options;
   if (!arguments.no_eval) evaluation_options = EvaluationArguments{}.Options(settings);
   const std::filesystem::path out_dir = arguments.out_dir;
@@ -254,7 +256,7 @@ int RunMap(const MapArguments& arguments) {
     RenderOutput output;
     for (const std::size_t index : render_frames) {
       final_map.Render(dataset->camera(), *poses[index], &output);
-      WriteRenderedFrame(renders_dir, index, output, settings->rgbd.depth_map_factor);
+      WriteRenderedFrame(renders_dir, index, output, effective_settings.rgbd.depth_map_factor);
       ++rendered;
       PrintProgress("render", rendered, render_frames.size());
     }

@@ -1,4 +1,5 @@
-// `rgbds_slam track`: the Tracking and LocalMapping threads on a sequence (no Gaussian mapping),
+// `rgbds_slam track`: the Tracking, LocalMapping and LoopClosing threads on a sequence (no Gaussian
+// mapping),
 // writing the trajectory, the keyframes, the sparse map, per-frame statistics and the ATE.
 #include <algorithm>
 #include <chrono>
@@ -18,9 +19,11 @@
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
 #include "rgbds/eval/timing_summary.h"
+#include "rgbds/features/vocabulary.h"
 #include "rgbds/io/trajectory_io.h"
 #include "rgbds/slam/global_bundle_adjustment.h"
 #include "rgbds/slam/local_mapper.h"
+#include "rgbds/slam/loop_closer.h"
 #include "rgbds/slam/map.h"
 #include "rgbds/slam/slam_threads.h"
 #include "rgbds/slam/tracker.h"
@@ -37,7 +40,80 @@ struct TrackArguments {
   bool sequential = false;
   bool no_eval = false;
   int final_ba_iterations = 20;
+  bool no_loop_closing = false;
+  int odometry_horizon = 0;
+  double drift_degrees = 0.0;
+  bool no_local_ba = false;
+  std::string vocabulary;  // empty: the embedded default
 };
+
+// The tracking time of the frames that started during [begin, end], against the run's median.
+struct StallFigures {
+  std::size_t frames = 0;
+  double median_ms = 0.0;
+  double max_ms = 0.0;
+};
+
+StallFigures FramesDuring(const std::vector<slam::FrameTrackingStats>& frames,
+                          slam::SteadyTime begin, slam::SteadyTime end) {
+  std::vector<double> during;
+  for (const slam::FrameTrackingStats& stats : frames) {
+    if (stats.started >= begin && stats.started <= end) {
+      during.push_back(stats.extraction_ms + stats.tracking_ms);
+    }
+  }
+  StallFigures figures;
+  figures.frames = during.size();
+  if (during.empty()) return figures;
+  std::sort(during.begin(), during.end());
+  figures.median_ms = during[during.size() / 2];
+  figures.max_ms = during.back();
+  return figures;
+}
+
+nlohmann::json LoopReport(const slam::LoopClosingStats& stats,
+                          const std::vector<slam::FrameTrackingStats>& frames,
+                          double median_frame_ms) {
+  nlohmann::json loops = nlohmann::json::array();
+  for (const slam::LoopClosure& loop : stats.loops) {
+    const StallFigures correction =
+        FramesDuring(frames, loop.correction_start, loop.correction_end);
+    nlohmann::json entry = {{"query_keyframe", loop.query_keyframe},
+                            {"loop_keyframe", loop.loop_keyframe},
+                            {"matches", loop.matches},
+                            {"correction_m", loop.correction_metres},
+                            {"correction_deg", loop.correction_degrees},
+                            {"essential_graph_keyframes", loop.essential_graph_keyframes},
+                            {"essential_graph_edges", loop.essential_graph_edges},
+                            {"essential_graph_ms", loop.essential_graph_ms},
+                            {"correction_ms", std::chrono::duration<double, std::milli>(
+                                                  loop.correction_end - loop.correction_start)
+                                                  .count()},
+                            {"frames_during_correction", correction.frames},
+                            {"tracking_ms_during_correction_max", correction.max_ms},
+                            {"global_ba_applied", loop.global_bundle_applied},
+                            {"global_ba_aborted", loop.global_bundle_aborted}};
+    if (loop.global_bundle_applied || loop.global_bundle_aborted) {
+      const StallFigures gba =
+          FramesDuring(frames, loop.global_bundle_start, loop.global_bundle_end);
+      entry["global_ba_ms"] = std::chrono::duration<double, std::milli>(loop.global_bundle_end -
+                                                                        loop.global_bundle_start)
+                                  .count();
+      entry["frames_during_global_ba"] = gba.frames;
+      entry["tracking_ms_during_global_ba_median"] = gba.median_ms;
+      entry["tracking_ms_during_global_ba_max"] = gba.max_ms;
+    }
+    loops.push_back(entry);
+  }
+  return {{"keyframes", stats.keyframes},
+          {"queries", stats.queries},
+          {"query_ms_mean", stats.queries > 0 ? stats.query_ms / stats.queries : 0.0},
+          {"candidates", stats.candidates},
+          {"consistent_candidates", stats.consistent_candidates},
+          {"rejected_by_geometry", stats.rejected_geometry},
+          {"tracking_ms_median", median_frame_ms},
+          {"loops", loops}};
+}
 
 void WriteFrameStatistics(const std::filesystem::path& path,
                           const std::vector<slam::FrameTrackingStats>& frames) {
@@ -79,7 +155,11 @@ int RunTrack(const TrackArguments& arguments) {
   const Clock::time_point start = Clock::now();
   std::optional<Settings> settings;
   const std::unique_ptr<Dataset> dataset = arguments.dataset.Open(&settings);
-  slam::TrackerOptions tracker_options = slam::TrackerOptions::FromSettings(*settings);
+  // Without --config: the settings' defaults (the dataset gave the camera).
+  slam::TrackerOptions tracker_options =
+      slam::TrackerOptions::FromSettings(settings.value_or(Settings{}));
+  tracker_options.odometry_horizon_keyframes = arguments.odometry_horizon;
+  tracker_options.drift_degrees_per_keyframe = arguments.drift_degrees;
   tracker_options.Check();
   std::optional<RunEvaluationOptions> evaluation_options;
   if (!arguments.no_eval) evaluation_options = EvaluationArguments{}.Options(settings);
@@ -88,8 +168,20 @@ int RunTrack(const TrackArguments& arguments) {
   const std::size_t frames =
       arguments.max_frames > 0 ? std::min(arguments.max_frames, dataset->size()) : dataset->size();
 
+  const features::Vocabulary* vocabulary = &features::DefaultVocabulary();
+  features::Vocabulary loaded_vocabulary;
+  if (!arguments.vocabulary.empty()) {
+    loaded_vocabulary = features::Vocabulary::Load(arguments.vocabulary);
+    vocabulary = &loaded_vocabulary;
+  }
+  slam::LocalMapperOptions mapper_options;
+  mapper_options.bundle_adjustment = !arguments.no_local_ba;
+  slam::LoopClosingOptions loop_options;
+  loop_options.background_global_bundle_adjustment = !arguments.sequential;
+
   slam::Map map;
   std::vector<slam::FrameTrackingStats> frame_stats;
+  std::optional<slam::LoopClosingStats> loop_stats;
   slam::LocalMappingStats mapping_stats;
   std::size_t tracked = 0;
   std::size_t keyframes_made = 0;
@@ -103,25 +195,46 @@ int RunTrack(const TrackArguments& arguments) {
   };
   std::unique_ptr<slam::Tracker> tracker;
   if (arguments.sequential) {
-    slam::LocalMapper mapper(slam::LocalMapperOptions{}, &map);
-    slam::InlineLocalMapping sink(&mapper);
-    tracker = std::make_unique<slam::Tracker>(tracker_options, dataset->camera(), &map, &sink);
+    slam::LocalMapper mapper(mapper_options, &map);
+    std::unique_ptr<slam::LoopCloser> closer;
+    if (!arguments.no_loop_closing) {
+      closer = std::make_unique<slam::LoopCloser>(loop_options, &map, nullptr);
+    }
+    slam::InlineLocalMapping sink(&mapper, closer.get());
+    tracker = std::make_unique<slam::Tracker>(tracker_options, dataset->camera(), &map, &sink,
+                                              vocabulary);
     for (std::size_t index = 0; index < frames; ++index) {
       frame_stats.push_back(tracker->Track(dataset->Load(index)));
       progress(frame_stats.back(), index + 1);
     }
     mapping_stats = mapper.stats();
+    if (closer != nullptr) loop_stats = closer->stats();
   } else {
-    slam::LocalMappingThread mapping(
-        std::make_unique<slam::LocalMapper>(slam::LocalMapperOptions{}, &map));
-    tracker = std::make_unique<slam::Tracker>(tracker_options, dataset->camera(), &map, &mapping);
+    // LocalMapping hands each mapped keyframe to LoopClosing, which pauses LocalMapping while it
+    // corrects the map.
+    std::unique_ptr<slam::LoopClosingThread> loop_thread;
+    slam::LocalMappingThread mapping(std::make_unique<slam::LocalMapper>(mapper_options, &map), 8,
+                                     [&loop_thread](slam::KeyFrame* keyframe) {
+                                       if (loop_thread != nullptr)
+                                         loop_thread->InsertKeyFrame(keyframe);
+                                     });
+    std::unique_ptr<slam::LoopCloser> closer;
+    if (!arguments.no_loop_closing) {
+      closer = std::make_unique<slam::LoopCloser>(loop_options, &map, &mapping);
+      loop_thread = std::make_unique<slam::LoopClosingThread>(closer.get());
+    }
+    tracker = std::make_unique<slam::Tracker>(tracker_options, dataset->camera(), &map, &mapping,
+                                              vocabulary);
     std::size_t done = 0;
     slam::TrackingThread tracking(
         tracker.get(), [&](const slam::FrameTrackingStats& stats) { progress(stats, ++done); });
     for (std::size_t index = 0; index < frames; ++index) tracking.AddFrame(dataset->Load(index));
     frame_stats = tracking.Finish();
+    mapping.Flush();
+    if (loop_thread != nullptr) loop_thread->Stop();
     mapping.Stop();
     mapping_stats = mapping.stats();
+    if (closer != nullptr) loop_stats = closer->stats();
   }
 
   if (arguments.final_ba_iterations > 0) {
@@ -163,12 +276,16 @@ int RunTrack(const TrackArguments& arguments) {
                            {"frames", frame_stats.size()},
                            {"wall_seconds", wall_seconds}};
   if (const std::optional<double> peak = PeakResidentMegabytes()) timing["peak_memory_mb"] = *peak;
-  WriteFileAtomically(out_dir / "timing.json",
-                      [&timing](std::ostream& file) { file << timing.dump(2) << "\n"; });
-
   RunTiming run_timing;
   run_timing.tracking_ms = per_frame_ms;
   const TimingSummary speed = SummariseTiming(run_timing);
+  if (loop_stats) {
+    timing["loop_closing"] =
+        LoopReport(*loop_stats, frame_stats, speed.tracking_ms_median.value_or(0.0));
+  }
+  WriteFileAtomically(out_dir / "timing.json",
+                      [&timing](std::ostream& file) { file << timing.dump(2) << "\n"; });
+
   fmt::print(
       "track: {} frames, {} tracked, {} not tracked, {} relocalised; {} keyframes ({} culled), "
       "{} map points; tracking thread per frame: median {:.1f} ms, mean {:.1f} ms, p95 {:.1f} ms; "
@@ -179,6 +296,14 @@ int RunTrack(const TrackArguments& arguments) {
       mapping_stats.keyframes > 0
           ? mapping_stats.milliseconds / static_cast<double>(mapping_stats.keyframes)
           : 0.0);
+  if (loop_stats) {
+    fmt::print(
+        "track: loop closing: {} loops closed; {} database queries ({:.2f} ms each), {} "
+        "consistent candidates, {} rejected by geometry; vocabulary {} words\n",
+        loop_stats->loops.size(), loop_stats->queries,
+        loop_stats->queries > 0 ? loop_stats->query_ms / loop_stats->queries : 0.0,
+        loop_stats->consistent_candidates, loop_stats->rejected_geometry, vocabulary->WordCount());
+  }
   fmt::print(
       "track: wrote trajectory.txt, keyframes.txt, points.ply, tracking_stats.csv and "
       "timing.json to {}\n",
@@ -198,8 +323,9 @@ int RunTrack(const TrackArguments& arguments) {
 Action RegisterTrackCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "track",
-      "Track a sequence with the Tracking and LocalMapping threads (ORB features, local bundle "
-      "adjustment; no Gaussian mapping): writes the trajectory, keyframes, sparse map and "
+      "Track a sequence with the Tracking, LocalMapping and LoopClosing threads (ORB features, "
+      "local bundle adjustment, bag-of-words loop closure; no Gaussian mapping): writes the "
+      "trajectory, keyframes, sparse map and "
       "per-frame statistics, and the ATE where ground truth exists");
   auto arguments = std::make_shared<TrackArguments>();
   arguments->dataset.AddTo(*command);
@@ -213,7 +339,23 @@ Action RegisterTrackCommand(CLI::App& app) {
                    "Iterations of the bundle adjustment over the whole map after the last "
                    "frame (each of its two passes; 0 = none)")
       ->capture_default_str();
+  command->add_flag("--no-loop-closing", arguments->no_loop_closing,
+                    "Run without the LoopClosing thread (odometry with a local map only)");
+  command->add_option("--vocabulary", arguments->vocabulary,
+                      "Bag-of-words vocabulary for relocalisation and loop detection: this "
+                      "project's binary format or ORB-SLAM's ORBvoc.txt (default: the embedded "
+                      "vocabulary, trained on the project's own synthetic images)");
   command->add_flag("--no-eval", arguments->no_eval, "Skip the evaluation (metrics.json)");
+  command
+      ->add_option("--odometry-horizon", arguments->odometry_horizon,
+                   "Test hook: track against the newest N keyframes only, so that tracking "
+                   "drifts like odometry until a loop closes (0 = off)")
+      ->check(CLI::NonNegativeNumber);
+  command->add_flag("--no-local-ba", arguments->no_local_ba,
+                    "Test hook: local mapping without bundle adjustment");
+  command->add_option("--drift", arguments->drift_degrees,
+                      "Test hook: turn each new keyframe by this many degrees (a deliberate "
+                      "heading drift for loop-closing tests; 0 = off)");
   return [arguments] { return RunTrack(*arguments); };
 }
 

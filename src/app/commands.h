@@ -29,6 +29,8 @@ Action RegisterInfoCommand(CLI::App& app);
 Action RegisterRenderCommand(CLI::App& app);
 Action RegisterMapCommand(CLI::App& app);
 Action RegisterTrackCommand(CLI::App& app);
+// `vocab train` / `vocab info`: one action that runs whichever of the two was chosen.
+Action RegisterVocabCommand(CLI::App& app);
 
 // Progress of a long command on stderr: a live "label: frame done/total" counter on a terminal,
 // one line per tenth of the work when stderr is a log (CI, batch scripts). `details` (figures

@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   for (const auto& register_command :
        {rgbds::app::RegisterSynthCommand, rgbds::app::RegisterEvalCommand,
         rgbds::app::RegisterInfoCommand, rgbds::app::RegisterRenderCommand,
-        rgbds::app::RegisterMapCommand, rgbds::app::RegisterTrackCommand}) {
+        rgbds::app::RegisterMapCommand, rgbds::app::RegisterTrackCommand,
+        rgbds::app::RegisterVocabCommand}) {
     rgbds::app::Action action = register_command(app);
     actions[app.get_subcommands({}).back()] = std::move(action);
   }

@@ -1,5 +1,6 @@
 #include "bundle_window.h"
 
+#include <deque>
 #include <map>
 #include <utility>
 
@@ -66,6 +67,51 @@ std::vector<KeyFramePoseUpdate> ApplyBundleWindow(const BundleWindow& window, Ma
     point->p_world = window.problem.points[p].p_world;
     map->UpdatePointStatistics(point, lock);
   }
+  return updates;
+}
+
+std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
+    const std::unordered_map<const KeyFrame*, Pose>& solved,
+    const std::unordered_map<MapPoint*, Eigen::Vector3d>& solved_points, Map* map,
+    const Map::WriteLock& lock) {
+  // New poses from the spanning tree's root down.
+  std::unordered_map<const KeyFrame*, Pose> new_pose;
+  std::deque<KeyFrame*> queue;
+  if (map->FirstKeyFrame() != nullptr) queue.push_back(map->FirstKeyFrame());
+  while (!queue.empty()) {
+    KeyFrame* keyframe = queue.front();
+    queue.pop_front();
+    const auto found = solved.find(keyframe);
+    if (found != solved.end()) {
+      new_pose[keyframe] = found->second;
+    } else if (keyframe->parent != nullptr && new_pose.count(keyframe->parent) != 0) {
+      const Pose T_cam_parent = keyframe->T_cam_world * keyframe->parent->T_world_cam();
+      new_pose[keyframe] = T_cam_parent * new_pose.at(keyframe->parent);
+    }
+    for (KeyFrame* child : keyframe->children) queue.push_back(child);
+  }
+
+  const std::vector<std::shared_ptr<MapPoint>> points = map->MapPoints();
+  std::vector<std::pair<MapPoint*, Eigen::Vector3d>> in_reference;
+  for (const auto& point : points) {
+    if (solved_points.count(point.get()) != 0 || point->reference_keyframe == nullptr) continue;
+    in_reference.emplace_back(point.get(),
+                              map->KeyFramePose(point->reference_keyframe) * point->p_world);
+  }
+  std::vector<KeyFramePoseUpdate> updates;
+  for (KeyFrame* keyframe : map->KeyFrames()) {
+    const auto found = new_pose.find(keyframe);
+    if (found == new_pose.end()) continue;
+    keyframe->T_cam_world = found->second;
+    updates.push_back({keyframe->id, keyframe->T_world_cam()});
+  }
+  for (const auto& [point, p_world] : solved_points) {
+    if (!point->bad) point->p_world = p_world;
+  }
+  for (const auto& [point, p_reference] : in_reference) {
+    point->p_world = map->KeyFramePose(point->reference_keyframe).inverse() * p_reference;
+  }
+  for (const auto& point : points) map->UpdatePointStatistics(point.get(), lock);
   return updates;
 }
 

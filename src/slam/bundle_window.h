@@ -1,6 +1,7 @@
 #pragma once
 
 #include <memory>
+#include <unordered_map>
 #include <vector>
 
 #include "rgbds/slam/local_mapper.h"
@@ -28,5 +29,15 @@ BundleWindow MakeBundleWindow(const Map& map, const std::vector<KeyFrame*>& free
 // observations the solve flagged as outliers. Returns the moved keyframes' new poses.
 std::vector<KeyFramePoseUpdate> ApplyBundleWindow(const BundleWindow& window, Map* map,
                                                   const Map::WriteLock& lock);
+
+// Moves the whole map to new keyframe poses (the caller holds the write lock): the keyframes in
+// `solved` (T_cam_world) get theirs, every other good keyframe (created after the solve's copy)
+// keeps its pose relative to its spanning-tree parent; the points in `solved_points` get their
+// new position, every other point keeps its position in its reference keyframe's camera. Point
+// statistics are refreshed. Returns the keyframes moved.
+std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
+    const std::unordered_map<const KeyFrame*, Pose>& solved,
+    const std::unordered_map<MapPoint*, Eigen::Vector3d>& solved_points, Map* map,
+    const Map::WriteLock& lock);
 
 }  // namespace rgbds::slam

@@ -99,4 +99,11 @@ int Frame::DiscardOutliers() {
   return remaining;
 }
 
+features::BagOfWords ComputeBagOfWords(const features::Vocabulary& vocabulary,
+                                       const FrameFeatures& features) {
+  constexpr int kDirectIndexDepth = 1;
+  return vocabulary.Transform(features.descriptors,
+                              std::max(0, vocabulary.depth() - kDirectIndexDepth));
+}
+
 }  // namespace rgbds::slam

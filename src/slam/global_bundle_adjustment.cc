@@ -1,11 +1,15 @@
 #include "rgbds/slam/global_bundle_adjustment.h"
 
+#include <unordered_map>
+#include <utility>
+
 #include "bundle_window.h"
 
 namespace rgbds::slam {
 
 GlobalBundleAdjustmentResult GlobalBundleAdjustment(Map* map,
-                                                    const BundleAdjustmentOptions& options) {
+                                                    const BundleAdjustmentOptions& options,
+                                                    LocalMappingControl* control) {
   GlobalBundleAdjustmentResult result;
   BundleWindow window;
   RgbdIntrinsics intrinsics;
@@ -20,8 +24,23 @@ GlobalBundleAdjustmentResult GlobalBundleAdjustment(Map* map,
   result.points = static_cast<int>(window.points.size());
   result.observations = static_cast<int>(window.problem.observations.size());
   result.solve = LocalBundleAdjustment(intrinsics, &window.problem, options);
+  if (result.solve.aborted) return result;
+
+  const ScopedLocalMappingPause pause(control);
   Map::WriteLock lock = map->LockForWriting();
-  result.updates = ApplyBundleWindow(window, map, lock);
+  std::unordered_map<const KeyFrame*, Pose> solved;
+  for (std::size_t k = 0; k < window.keyframes.size(); ++k) {
+    if (!window.keyframes[k]->bad) {
+      solved[window.keyframes[k]] = window.problem.keyframes[k].T_cam_world;
+    }
+  }
+  std::unordered_map<MapPoint*, Eigen::Vector3d> solved_points;
+  for (std::size_t p = 0; p < window.points.size(); ++p) {
+    if (!window.points[p]->bad) {
+      solved_points[window.points[p].get()] = window.problem.points[p].p_world;
+    }
+  }
+  result.updates = ApplyCorrectedPoses(solved, solved_points, map, lock);
   return result;
 }
 

@@ -5,7 +5,8 @@
 
 namespace rgbds::slam {
 
-KeyFrame::KeyFrame(std::int64_t keyframe_id, const Frame& frame, KeyFrameImages keyframe_images)
+KeyFrame::KeyFrame(std::int64_t keyframe_id, const Frame& frame, KeyFrameImages keyframe_images,
+                   std::shared_ptr<const features::BagOfWords> bag_of_words)
     : id(keyframe_id),
       frame_id(frame.id),
       frame_index(frame.frame_index),
@@ -13,6 +14,7 @@ KeyFrame::KeyFrame(std::int64_t keyframe_id, const Frame& frame, KeyFrameImages 
       calibration(frame.calibration),
       features(frame.features),
       images(std::move(keyframe_images)),
+      bow(std::move(bag_of_words)),
       T_cam_world(frame.T_cam_world.value_or(Pose::Identity())),
       map_points(frame.features->size()) {}
 

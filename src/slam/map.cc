@@ -40,6 +40,7 @@ KeyFrame* Map::AddKeyFrame(std::shared_ptr<KeyFrame> keyframe, const WriteLock& 
   RGBDS_CHECK(keyframes_.count(raw->id) == 0, "keyframe id {} added twice", raw->id);
   keyframes_.emplace(raw->id, std::move(keyframe));
   if (first_keyframe_ == nullptr) first_keyframe_ = raw;
+  database_.Add(raw);
   for (std::size_t i = 0; i < raw->map_points.size(); ++i) {
     const std::shared_ptr<MapPoint>& point = raw->map_points[i];
     if (point == nullptr || point->bad) {
@@ -226,7 +227,8 @@ void Map::UpdateConnections(KeyFrame* keyframe, const WriteLock& lock) {
 
 void Map::SetBad(KeyFrame* keyframe, const WriteLock& lock) {
   CheckLock(lock);
-  if (keyframe == first_keyframe_ || keyframe->bad) return;
+  if (keyframe == first_keyframe_ || keyframe->bad || !keyframe->loop_edges.empty()) return;
+  database_.Erase(keyframe);
   for (const auto& [other, weight] : keyframe->connection_weights) {
     other->connection_weights.erase(keyframe);
     SortCovisibles(other);
@@ -302,6 +304,7 @@ void Map::Clear(const WriteLock& lock) {
     culled_keyframes_.push_back(std::move(keyframe));
   }
   keyframes_.clear();
+  database_.Clear();
   first_keyframe_ = nullptr;
   ++version_;
 }

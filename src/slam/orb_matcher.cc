@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "rgbds/features/feature_matching.h"
 
@@ -199,6 +200,157 @@ int SearchByDescriptors(const KeyFrame& keyframe, float ratio, Frame* current) {
   }
   RemoveInconsistentRotations(histogram, current, &matches);
   return matches;
+}
+
+namespace {
+
+// Walks the nodes two direct indices share (both maps are ordered by node id), calling
+// visit(indices_a, indices_b) for each.
+template <typename Visit>
+void ForCommonNodes(const features::FeatureVector& a, const features::FeatureVector& b,
+                    Visit visit) {
+  auto ia = a.begin();
+  auto ib = b.begin();
+  while (ia != a.end() && ib != b.end()) {
+    if (ia->first == ib->first) {
+      visit(ia->second, ib->second);
+      ++ia;
+      ++ib;
+    } else if (ia->first < ib->first) {
+      ia = a.lower_bound(ib->first);
+    } else {
+      ib = b.lower_bound(ia->first);
+    }
+  }
+}
+
+bool HasGoodPoint(const KeyFrame& keyframe, std::size_t index) {
+  const auto& point = keyframe.map_points[index];
+  return point != nullptr && !point->bad;
+}
+
+}  // namespace
+
+int SearchByBow(const KeyFrame& keyframe, const features::BagOfWords& frame_bow, float ratio,
+                Frame* current) {
+  const FrameFeatures& current_features = *current->features;
+  const FrameFeatures& keyframe_features = *keyframe.features;
+  std::vector<int> best_distance(current_features.size(), 256);
+  std::vector<int> best_source(current_features.size(), -1);
+  ForCommonNodes(keyframe.bow->nodes, frame_bow.nodes,
+                 [&](const auto& in_keyframe, const auto& in_frame) {
+                   for (const std::uint32_t j : in_keyframe) {
+                     if (!HasGoodPoint(keyframe, j)) continue;
+                     const std::uint8_t* descriptor = Descriptor(keyframe_features, j);
+                     BestTwoMatches best;
+                     for (const std::uint32_t i : in_frame) {
+                       if (!IsFree(*current, i)) continue;
+                       best.Add(HammingDistance(descriptor, Descriptor(current_features, i)),
+                                static_cast<int>(i), 0);
+                     }
+                     if (!best.Accept(kHammingThresholdLow, ratio)) continue;
+                     const auto target = static_cast<std::size_t>(best.best_index);
+                     if (best.best_distance < best_distance[target]) {
+                       best_distance[target] = best.best_distance;
+                       best_source[target] = static_cast<int>(j);
+                     }
+                   }
+                 });
+  RotationHistogram histogram;
+  int matches = 0;
+  for (std::size_t i = 0; i < current_features.size(); ++i) {
+    if (best_source[i] < 0) continue;
+    const auto j = static_cast<std::size_t>(best_source[i]);
+    current->map_points[i] = keyframe.map_points[j];
+    ++matches;
+    histogram.Add(keyframe_features.keypoints[j].angle, current_features.keypoints[i].angle,
+                  static_cast<int>(i));
+  }
+  RemoveInconsistentRotations(histogram, current, &matches);
+  return matches;
+}
+
+int SearchByBow(const KeyFrame& a, const KeyFrame& b, float ratio,
+                std::vector<std::shared_ptr<MapPoint>>* matches) {
+  const FrameFeatures& fa = *a.features;
+  const FrameFeatures& fb = *b.features;
+  matches->assign(fa.size(), nullptr);
+  // One-to-one: each keypoint of b goes to the keypoint of a it matches best.
+  std::vector<int> best_distance_b(fb.size(), 256);
+  std::vector<int> best_a_for_b(fb.size(), -1);
+  ForCommonNodes(a.bow->nodes, b.bow->nodes, [&](const auto& in_a, const auto& in_b) {
+    for (const std::uint32_t i : in_a) {
+      if (!HasGoodPoint(a, i)) continue;
+      const std::uint8_t* descriptor = Descriptor(fa, i);
+      BestTwoMatches best;
+      for (const std::uint32_t j : in_b) {
+        if (!HasGoodPoint(b, j)) continue;
+        best.Add(HammingDistance(descriptor, Descriptor(fb, j)), static_cast<int>(j), 0);
+      }
+      if (!best.Accept(kHammingThresholdLow, ratio)) continue;
+      const auto j = static_cast<std::size_t>(best.best_index);
+      if (best.best_distance < best_distance_b[j]) {
+        best_distance_b[j] = best.best_distance;
+        best_a_for_b[j] = static_cast<int>(i);
+      }
+    }
+  });
+  RotationHistogram histogram;
+  int count = 0;
+  for (std::size_t j = 0; j < fb.size(); ++j) {
+    if (best_a_for_b[j] < 0) continue;
+    const auto i = static_cast<std::size_t>(best_a_for_b[j]);
+    (*matches)[i] = b.map_points[j];
+    ++count;
+    histogram.Add(fa.keypoints[i].angle, fb.keypoints[j].angle, static_cast<int>(i));
+  }
+  for (int i : histogram.Inconsistent()) {
+    if ((*matches)[static_cast<std::size_t>(i)] != nullptr) {
+      (*matches)[static_cast<std::size_t>(i)] = nullptr;
+      --count;
+    }
+  }
+  return count;
+}
+
+int SearchByProjection(const KeyFrame& keyframe, const Pose& T_cam_world,
+                       const std::vector<std::shared_ptr<MapPoint>>& points, double radius_factor,
+                       std::vector<std::shared_ptr<MapPoint>>* matches) {
+  const FrameCalibration& calibration = *keyframe.calibration;
+  const FrameFeatures& features = *keyframe.features;
+  std::set<const MapPoint*> already;
+  for (const auto& point : *matches) {
+    if (point != nullptr) already.insert(point.get());
+  }
+  const Eigen::Vector3d centre = T_cam_world.inverse().translation();
+  std::vector<std::size_t> candidates;
+  int added = 0;
+  for (const auto& point : points) {
+    if (point == nullptr || point->bad || already.count(point.get()) != 0) continue;
+    PointProjection projection;
+    if (!ProjectIntoView(*point, T_cam_world, centre, calibration, &projection)) continue;
+    const double radius =
+        radius_factor * calibration.scale_factors[static_cast<std::size_t>(projection.level)];
+    features.grid.InArea(static_cast<float>(projection.pixel.x()),
+                         static_cast<float>(projection.pixel.y()), static_cast<float>(radius),
+                         projection.level - 1, projection.level, &candidates);
+    const std::uint8_t* descriptor = point->descriptor.ptr<std::uint8_t>();
+    int best_distance = 256;
+    int best_index = -1;
+    for (std::size_t candidate : candidates) {
+      if ((*matches)[candidate] != nullptr) continue;
+      const int distance = HammingDistance(descriptor, Descriptor(features, candidate));
+      if (distance < best_distance) {
+        best_distance = distance;
+        best_index = static_cast<int>(candidate);
+      }
+    }
+    if (best_index < 0 || best_distance > kHammingThresholdLow) continue;
+    (*matches)[static_cast<std::size_t>(best_index)] = point;
+    already.insert(point.get());
+    ++added;
+  }
+  return added;
 }
 
 std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const KeyFrame& b) {

@@ -6,8 +6,9 @@
 
 namespace rgbds::slam {
 
-LocalMappingThread::LocalMappingThread(std::unique_ptr<LocalMapper> mapper, std::size_t capacity)
-    : mapper_(std::move(mapper)), capacity_(capacity) {
+LocalMappingThread::LocalMappingThread(std::unique_ptr<LocalMapper> mapper, std::size_t capacity,
+                                       KeyFrameCallback on_mapped)
+    : mapper_(std::move(mapper)), capacity_(capacity), on_mapped_(std::move(on_mapped)) {
   RGBDS_CHECK(mapper_ != nullptr, "LocalMappingThread needs a mapper");
   RGBDS_CHECK(capacity_ > 0, "LocalMappingThread capacity is 0, expected > 0");
   worker_ = std::thread([this] { Run(); });
@@ -49,6 +50,22 @@ void LocalMappingThread::InsertKeyFrame(KeyFrame* keyframe) {
   changed_.notify_all();
 }
 
+void LocalMappingThread::Pause() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  ++pauses_;
+  abort_bundle_ = true;
+  changed_.wait(lock, [&] { return !busy_ || error_ || !worker_.joinable(); });
+}
+
+void LocalMappingThread::Resume() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    RGBDS_CHECK(pauses_ > 0, "local mapping resumed without a pause");
+    --pauses_;
+  }
+  changed_.notify_all();
+}
+
 void LocalMappingThread::Flush() {
   std::unique_lock<std::mutex> lock(mutex_);
   changed_.wait(lock, [&] { return error_ || (queue_.empty() && !busy_) || !worker_.joinable(); });
@@ -77,7 +94,8 @@ void LocalMappingThread::Run() {
     KeyFrame* keyframe = nullptr;
     {
       std::unique_lock<std::mutex> lock(mutex_);
-      changed_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      changed_.wait(
+          lock, [&] { return (stopping_ && pauses_ == 0) || (!queue_.empty() && pauses_ == 0); });
       if (queue_.empty()) return;  // stopping with nothing left
       keyframe = queue_.front();
       queue_.pop_front();
@@ -88,6 +106,7 @@ void LocalMappingThread::Run() {
     try {
       mapper_->ProcessKeyFrame(
           keyframe, [this] { return QueuedKeyFrames() > 0; }, &abort_bundle_);
+      if (on_mapped_) on_mapped_(keyframe);
     } catch (...) {
       std::lock_guard<std::mutex> lock(mutex_);
       error_ = std::current_exception();
@@ -102,6 +121,63 @@ void LocalMappingThread::Run() {
       stats_ = mapper_->stats();
     }
     changed_.notify_all();
+  }
+}
+
+LoopClosingThread::LoopClosingThread(LoopCloser* loop_closer) : loop_closer_(loop_closer) {
+  RGBDS_CHECK(loop_closer_ != nullptr, "LoopClosingThread needs a loop closer");
+  worker_ = std::thread([this] { Run(); });
+}
+
+LoopClosingThread::~LoopClosingThread() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  changed_.notify_all();
+  if (worker_.joinable()) worker_.join();
+}
+
+void LoopClosingThread::InsertKeyFrame(KeyFrame* keyframe) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (error_) std::rethrow_exception(error_);
+    RGBDS_CHECK(!stopping_, "keyframe {} inserted after the loop closing thread stopped",
+                keyframe->id);
+    queue_.push_back(keyframe);
+  }
+  changed_.notify_all();
+}
+
+void LoopClosingThread::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  changed_.notify_all();
+  if (worker_.joinable()) worker_.join();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (error_) std::rethrow_exception(error_);
+}
+
+void LoopClosingThread::Run() {
+  try {
+    while (true) {
+      KeyFrame* keyframe = nullptr;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+        if (queue_.empty()) break;  // stopping with nothing left
+        keyframe = queue_.front();
+        queue_.pop_front();
+      }
+      loop_closer_->ProcessKeyFrame(keyframe);
+    }
+    loop_closer_->WaitForGlobalBundleAdjustment();
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    error_ = std::current_exception();
+    queue_.clear();
   }
 }
 

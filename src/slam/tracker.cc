@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <utility>
 
@@ -69,12 +70,19 @@ void TrackerOptions::Check() const {
   RGBDS_CHECK(max_frames_between_keyframes > 0,
               "tracker max_frames_between_keyframes is {}, expected > 0",
               max_frames_between_keyframes);
+  RGBDS_CHECK(odometry_horizon_keyframes >= 0,
+              "tracker odometry_horizon_keyframes is {}, expected >= 0",
+              odometry_horizon_keyframes);
   pose_optimization.Check();
 }
 
 Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map,
-                 KeyFrameSink* sink)
-    : options_(options), extractor_(options.orb), map_(map), sink_(sink) {
+                 KeyFrameSink* sink, const features::Vocabulary* vocabulary)
+    : options_(options),
+      extractor_(options.orb),
+      map_(map),
+      sink_(sink),
+      vocabulary_(vocabulary != nullptr && !vocabulary->empty() ? vocabulary : nullptr) {
   options_.Check();
   camera.Check("tracker camera");
   calibration_ =
@@ -84,6 +92,7 @@ Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map
 FrameTrackingStats Tracker::Track(const FrameData& data) {
   const auto start = std::chrono::steady_clock::now();
   FrameTrackingStats stats;
+  stats.started = start;
   stats.frame_index = data.index;
   stats.timestamp = data.timestamp;
 
@@ -95,6 +104,7 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
   current_.features = ExtractFrameFeatures(*calibration_, &extractor_, data.rgb, data.depth);
   current_.map_points.assign(current_.size(), nullptr);
   current_.outlier.assign(current_.size(), false);
+  current_bow_.reset();
   stats.extraction_ms = MillisecondsSince(start);
   stats.features = static_cast<int>(current_.size());
   for (std::size_t i = 0; i < current_.size(); ++i) {
@@ -189,7 +199,8 @@ bool Tracker::Initialise(const FrameData& data, FrameTrackingStats* stats) {
   KeyFrame* keyframe = nullptr;
   {
     Map::WriteLock lock = map_->LockForWriting();
-    auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data));
+    auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data),
+                                              CurrentBagOfWords());
     keyframe = map_->AddKeyFrame(std::move(created), lock);
     for (std::size_t i = 0; i < current_.size(); ++i) {
       if (!current_.features->HasDepth(i)) continue;
@@ -336,11 +347,16 @@ bool Tracker::TrackWithMotionModel() {
 }
 
 void Tracker::UpdateLocalMap() {
+  // The odometry-horizon test hook: keyframes (and points) older than the newest N are left out.
+  const std::int64_t oldest_id =
+      options_.odometry_horizon_keyframes > 0 && last_keyframe_ != nullptr
+          ? last_keyframe_->id - options_.odometry_horizon_keyframes + 1
+          : std::numeric_limits<std::int64_t>::min();
   std::map<KeyFrame*, int, KeyFrameIdLess> votes;
   for (const auto& point : current_.map_points) {
     if (point == nullptr || point->bad) continue;
     for (const auto& [keyframe, index] : point->observations) {
-      if (!keyframe->bad) ++votes[keyframe];
+      if (!keyframe->bad && keyframe->id >= oldest_id) ++votes[keyframe];
     }
   }
   if (votes.empty()) return;
@@ -360,7 +376,7 @@ void Tracker::UpdateLocalMap() {
   constexpr std::size_t kMaxLocalKeyFrames = 80;
   const std::size_t voters = local_keyframes_.size();
   auto add = [&](KeyFrame* keyframe) {
-    if (keyframe == nullptr || keyframe->bad ||
+    if (keyframe == nullptr || keyframe->bad || keyframe->id < oldest_id ||
         keyframe->track_reference_for_frame == current_.id) {
       return false;
     }
@@ -384,7 +400,8 @@ void Tracker::UpdateLocalMap() {
   local_points_.clear();
   for (KeyFrame* keyframe : local_keyframes_) {
     for (const auto& point : keyframe->map_points) {
-      if (point == nullptr || point->bad || point->track_reference_for_frame == current_.id) {
+      if (point == nullptr || point->bad || point->track_reference_for_frame == current_.id ||
+          point->first_keyframe_id < oldest_id) {
         continue;
       }
       point->track_reference_for_frame = current_.id;
@@ -469,8 +486,19 @@ bool Tracker::PoseFromPnpRansac(int min_inliers) {
   return true;
 }
 
-bool Tracker::Relocalise() {
-  // Candidates: the keyframes whose thumbnails correlate best with the frame's.
+std::shared_ptr<const features::BagOfWords> Tracker::CurrentBagOfWords() {
+  if (vocabulary_ != nullptr && current_bow_ == nullptr) {
+    current_bow_ = std::make_shared<const features::BagOfWords>(
+        ComputeBagOfWords(*vocabulary_, *current_.features));
+  }
+  return current_bow_;
+}
+
+std::vector<KeyFrame*> Tracker::RelocalisationCandidates() {
+  if (vocabulary_ != nullptr) {
+    return map_->database().RelocalisationCandidates(CurrentBagOfWords()->words);
+  }
+  // Without a vocabulary: the keyframes whose thumbnails correlate best with the frame's.
   std::vector<std::pair<double, KeyFrame*>> ranked;
   for (KeyFrame* keyframe : map_->KeyFrames()) {
     ranked.emplace_back(current_.features->thumbnail.dot(keyframe->features->thumbnail), keyframe);
@@ -479,10 +507,21 @@ bool Tracker::Relocalise() {
     return a.first != b.first ? a.first > b.first : a.second->id < b.second->id;
   });
   constexpr std::size_t kCandidates = 5;
+  std::vector<KeyFrame*> candidates;
   for (std::size_t c = 0; c < std::min(kCandidates, ranked.size()); ++c) {
-    KeyFrame* candidate = ranked[c].second;
+    candidates.push_back(ranked[c].second);
+  }
+  return candidates;
+}
+
+bool Tracker::Relocalise() {
+  for (KeyFrame* candidate : RelocalisationCandidates()) {
+    if (candidate->bad) continue;
     current_.ClearMatches();
-    if (SearchByDescriptors(*candidate, 0.75f, &current_) < 15) continue;
+    const int matches = vocabulary_ != nullptr
+                            ? SearchByBow(*candidate, *CurrentBagOfWords(), 0.75f, &current_)
+                            : SearchByDescriptors(*candidate, 0.75f, &current_);
+    if (matches < 15) continue;
     if (!PoseFromPnpRansac(10)) continue;
     if (OptimizeCurrentPose() < 10) continue;
     current_.DiscardOutliers();
@@ -532,10 +571,18 @@ bool Tracker::NeedNewKeyFrame(int inliers) const {
 }
 
 void Tracker::CreateNewKeyFrame(const FrameData& data) {
+  if (options_.drift_degrees_per_keyframe != 0.0) {
+    const double angle = options_.drift_degrees_per_keyframe * 3.14159265358979323846 / 180.0;
+    const Pose turn =
+        MakePose(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+                 Eigen::Vector3d::Zero());
+    current_.T_cam_world = turn * *current_.T_cam_world;
+  }
   KeyFrame* keyframe = nullptr;
   {
     Map::WriteLock lock = map_->LockForWriting();
-    auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data));
+    auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data),
+                                              CurrentBagOfWords());
     for (std::size_t i = 0; i < current_.size(); ++i) {
       const auto& point = current_.map_points[i];
       if (point != nullptr && !current_.outlier[i] && !point->bad && !point->observations.empty()) {

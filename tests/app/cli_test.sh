@@ -167,6 +167,40 @@ expect_error "synth into an unrelated folder" "unrelated" "$binary" synth --out 
 grep -q "keep me" "$work/unrelated/notes.txt" || fail "synth overwrote an unrelated file"
 if "$binary" >/dev/null 2>&1; then fail "no subcommand exited 0"; fi
 
+# vocab: a small vocabulary from the sequence's rgb images (12 at 160x120), read back by vocab
+# info; the same from a list file and with --max-images; bad input.
+vocab=$work/vocab.rgbvoc
+"$binary" vocab train --images "$data/rgb" --out "$vocab" --branching 4 --depth 3 --features 300 \
+  --seed 2 >"$work/vocab_train.txt" 2>"$work/vocab_train_stderr.txt" ||
+  { fail "vocab train exited non-zero"; cat "$work/vocab_train_stderr.txt" >&2; }
+grep -q "^vocab train: 12 images, [0-9]* descriptors" "$work/vocab_train.txt" || fail "vocab train: image count missing"
+grep -q "^vocab train: k=4 L=3, [0-9]* words, [0-9]* nodes, TF-IDF weighting, L1 scoring, trained in" \
+  "$work/vocab_train.txt" || fail "vocab train: vocabulary figures missing"
+grep -q "^vocab train: wrote .*vocab.rgbvoc ([0-9]* bytes)" "$work/vocab_train.txt" || fail "vocab train: file size missing"
+"$binary" vocab info "$vocab" >"$work/vocab_info.txt" || fail "vocab info exited non-zero"
+grep -q "^format      binary (RGBDSVOC version 1)" "$work/vocab_info.txt" || fail "vocab info: format"
+grep -q "^vocabulary  k=4 L=3, [0-9]* words" "$work/vocab_info.txt" || fail "vocab info: description"
+printf '# three frames, relative to this list\nsynth/rgb/rgb_0.png\n\nsynth/rgb/rgb_5.png\nsynth/rgb/rgb_11.png\n' \
+  >"$work/vocab_images.txt"
+"$binary" vocab train --images "$work/vocab_images.txt" --out "$work/vocab_list.rgbvoc" --branching 4 \
+  --depth 2 --features 300 >"$work/vocab_list.txt" 2>&1 || fail "vocab train --images LIST exited non-zero"
+grep -q "^vocab train: 3 images" "$work/vocab_list.txt" || fail "vocab train --images LIST: not 3 images"
+"$binary" vocab train --images "$data/rgb" --out "$work/vocab_max.rgbvoc" --max-images 4 --branching 4 \
+  --depth 2 --features 300 --config "$data/settings.yaml" >"$work/vocab_max.txt" 2>&1 ||
+  fail "vocab train --max-images exited non-zero"
+grep -q "^vocab train: 4 images" "$work/vocab_max.txt" || fail "vocab train --max-images 4: not 4 images"
+mkdir -p "$work/no_images" "$work/broken_images"
+expect_error "vocab train on a folder without images" "no_images: no .png, .jpg or .jpeg image" \
+  "$binary" vocab train --images "$work/no_images" --out "$work/vocab_bad.rgbvoc"
+echo "not an image" >"$work/broken_images/broken.png"
+expect_error "vocab train on an unreadable image" "broken.png: cannot read the image" \
+  "$binary" vocab train --images "$work/broken_images" --out "$work/vocab_bad.rgbvoc"
+expect_error "vocab train into a missing folder" "missing-folder" \
+  "$binary" vocab train --images "$data/rgb" --out "$work/missing-folder/vocab.rgbvoc"
+[ -e "$work/vocab_bad.rgbvoc" ] && fail "vocab train wrote a file after failing"
+expect_error "vocab info of a file that is no vocabulary" "one.ply line 1: expected the header" \
+  "$binary" vocab info "$work/one.ply"
+
 if [ "$failures" -ne 0 ]; then
   echo "$failures CLI check(s) failed" >&2
   exit 1

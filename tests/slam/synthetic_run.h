@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -21,8 +22,10 @@
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/eval/trajectory_evaluation.h"
+#include "rgbds/features/vocabulary.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/slam/local_mapper.h"
+#include "rgbds/slam/loop_closer.h"
 #include "rgbds/slam/map.h"
 #include "rgbds/slam/slam_threads.h"
 #include "rgbds/slam/tracker.h"
@@ -138,8 +141,17 @@ inline FrameData Blanked(const FrameData& frame, bool black_rgb, bool no_depth) 
   return blanked;
 }
 
+// Loop closing for a run: the vocabulary the tracker uses (keyframe bags of words, database
+// relocalisation) and, when `loop_closing`, a LoopCloser after local mapping.
+struct LoopSetup {
+  const features::Vocabulary* vocabulary = &features::DefaultVocabulary();
+  bool loop_closing = true;
+  LoopClosingOptions options;
+};
+
 struct RunResult {
   std::vector<FrameTrackingStats> stats;
+  std::optional<LoopClosingStats> loops;  // with loop closing
   Trajectory trajectory;
   std::size_t keyframes = 0;   // good keyframes in the map at the end
   std::size_t map_points = 0;  // good points
@@ -153,32 +165,55 @@ inline void SummariseMap(const Map& map, RunResult* result) {
 }
 
 // Sequential mode: local mapping inline after each keyframe (deterministic).
+// With `loop`, the loop closer runs inline after local mapping, its global BA in the foreground.
 inline RunResult RunSequential(const TrackerOptions& options, const PinholeCamera& camera,
-                               const std::vector<FrameData>& frames) {
+                               const std::vector<FrameData>& frames,
+                               const LoopSetup* loop = nullptr) {
   Map map;
   LocalMapper mapper(LocalMapperOptions{}, &map);
-  InlineLocalMapping sink(&mapper);
-  Tracker tracker(options, camera, &map, &sink);
+  std::unique_ptr<LoopCloser> closer;
+  if (loop != nullptr && loop->loop_closing) {
+    LoopClosingOptions loop_options = loop->options;
+    loop_options.background_global_bundle_adjustment = false;
+    closer = std::make_unique<LoopCloser>(loop_options, &map, nullptr);
+  }
+  InlineLocalMapping sink(&mapper, closer.get());
+  Tracker tracker(options, camera, &map, &sink, loop != nullptr ? loop->vocabulary : nullptr);
   RunResult result;
   for (const FrameData& frame : frames) result.stats.push_back(tracker.Track(frame));
   result.trajectory = tracker.EstimatedTrajectory();
   result.mapping = mapper.stats();
+  if (closer != nullptr) result.loops = closer->stats();
   SummariseMap(map, &result);
   return result;
 }
 
 // Threaded mode: the Tracking and LocalMapping threads, as `rgbds_slam track` runs them.
+// With `loop`, the LoopClosing thread too (global BA in the background).
 inline RunResult RunThreaded(const TrackerOptions& options, const PinholeCamera& camera,
-                             const std::vector<FrameData>& frames) {
+                             const std::vector<FrameData>& frames,
+                             const LoopSetup* loop = nullptr) {
   Map map;
   RunResult result;
-  LocalMappingThread mapping(std::make_unique<LocalMapper>(LocalMapperOptions{}, &map));
-  Tracker tracker(options, camera, &map, &mapping);
+  std::unique_ptr<LoopClosingThread> loop_thread;
+  LocalMappingThread mapping(std::make_unique<LocalMapper>(LocalMapperOptions{}, &map), 8,
+                             [&loop_thread](KeyFrame* keyframe) {
+                               if (loop_thread != nullptr) loop_thread->InsertKeyFrame(keyframe);
+                             });
+  std::unique_ptr<LoopCloser> closer;
+  if (loop != nullptr && loop->loop_closing) {
+    closer = std::make_unique<LoopCloser>(loop->options, &map, &mapping);
+    loop_thread = std::make_unique<LoopClosingThread>(closer.get());
+  }
+  Tracker tracker(options, camera, &map, &mapping, loop != nullptr ? loop->vocabulary : nullptr);
   {
     TrackingThread tracking(&tracker, {});
     for (const FrameData& frame : frames) tracking.AddFrame(frame);
     result.stats = tracking.Finish();
   }
+  mapping.Flush();
+  if (loop_thread != nullptr) loop_thread->Stop();
+  if (closer != nullptr) result.loops = closer->stats();
   mapping.Stop();
   result.mapping = mapping.stats();
   result.trajectory = tracker.EstimatedTrajectory();

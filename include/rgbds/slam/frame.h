@@ -13,6 +13,7 @@
 #include "rgbds/core/pose.h"
 #include "rgbds/features/feature_matching.h"
 #include "rgbds/features/orb_extractor.h"
+#include "rgbds/features/vocabulary.h"
 #include "rgbds/slam/optim/rgbd_observation.h"
 
 namespace rgbds::slam {
@@ -67,6 +68,11 @@ std::shared_ptr<const FrameFeatures> ExtractFrameFeatures(const FrameCalibration
                                                           features::OrbExtractor* extractor,
                                                           const cv::Mat& image,
                                                           const cv::Mat& depth);
+
+// The keypoints' bag of words, with the direct index two levels below the vocabulary's root
+// (ORB-SLAM's level for its 6-level vocabulary).
+features::BagOfWords ComputeBagOfWords(const features::Vocabulary& vocabulary,
+                                       const FrameFeatures& features);
 
 // The tracker's view of the current frame. Owned by the tracking thread only.
 struct Frame {

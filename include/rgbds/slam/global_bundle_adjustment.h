@@ -1,6 +1,5 @@
 #pragma once
 
-#include <atomic>
 #include <vector>
 
 #include "rgbds/slam/local_mapper.h"
@@ -13,14 +12,19 @@ struct GlobalBundleAdjustmentResult {
   int keyframes = 0;
   int points = 0;
   int observations = 0;
-  BundleAdjustmentResult solve;
+  BundleAdjustmentResult solve;             // solve.aborted: nothing was applied
   std::vector<KeyFramePoseUpdate> updates;  // every keyframe moved, for GaussianMapping
 };
 
-// Bundle adjustment over every keyframe and map point of the map (the first keyframe fixed),
-// e.g. once the sequence has ended. Copies the problem out under a read lock, solves without the
-// lock and writes poses and points back (dropping the outlier observations) under a write lock.
+// Bundle adjustment over every keyframe and map point of the map (the first keyframe fixed):
+// after a loop closure, in the background, and once the sequence has ended. Copies the problem
+// out under a read lock and solves without the lock (options.abort stops it: a new loop). The
+// result is then applied with local mapping paused (`control`, may be null) under the write
+// lock: the solved poses and points, and for the keyframes and points created while it ran
+// (not in the problem), the correction of their spanning-tree parent / reference keyframe, so
+// that the whole map moves consistently.
 GlobalBundleAdjustmentResult GlobalBundleAdjustment(Map* map,
-                                                    const BundleAdjustmentOptions& options);
+                                                    const BundleAdjustmentOptions& options,
+                                                    LocalMappingControl* control = nullptr);
 
 }  // namespace rgbds::slam

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "rgbds/core/pose.h"
+#include "rgbds/features/vocabulary.h"
 #include "rgbds/slam/frame.h"
 #include "rgbds/slam/map_point.h"
 
@@ -32,7 +33,10 @@ struct KeyFrameImages {
 // scratch marks are each used by one thread only.
 class KeyFrame {
  public:
-  KeyFrame(std::int64_t id, const Frame& frame, KeyFrameImages images);
+  // `bow`: the keypoints' bag of words (null without a vocabulary: the keyframe is then not
+  // searchable for relocalisation or loops).
+  KeyFrame(std::int64_t id, const Frame& frame, KeyFrameImages images,
+           std::shared_ptr<const features::BagOfWords> bow = nullptr);
 
   // Immutable.
   const std::int64_t id;
@@ -42,6 +46,7 @@ class KeyFrame {
   const std::shared_ptr<const FrameCalibration> calibration;
   const std::shared_ptr<const FrameFeatures> features;
   const KeyFrameImages images;
+  const std::shared_ptr<const features::BagOfWords> bow;
 
   // Guarded by the map's mutex.
   Pose T_cam_world = Pose::Identity();
@@ -56,6 +61,8 @@ class KeyFrame {
   // Set when the keyframe is culled: its pose relative to its parent, so that frames referenced
   // to it still follow later corrections of the parent.
   Pose T_cam_parent = Pose::Identity();
+  // Keyframes it was joined to by a closed loop (kept in the essential graph; never culled).
+  std::set<KeyFrame*, KeyFrameIdLess> loop_edges;
 
   // Scratch marks.
   std::int64_t track_reference_for_frame = -1;
@@ -63,6 +70,7 @@ class KeyFrame {
   std::int64_t local_ba_for_keyframe = -1;
   std::int64_t fixed_ba_for_keyframe = -1;
   std::int64_t relocalisation_query = -1;
+  std::int64_t loop_correction_mark = -1;  // the loop closer's
 
   static constexpr int kCovisibilityMinWeight = 15;
 

@@ -54,6 +54,32 @@ struct KeyFramePoseUpdate {
   Pose T_world_cam = Pose::Identity();
 };
 
+// Lets loop closing hold local mapping between two keyframes while it corrects the map
+// (ORB-SLAM's RequestStop / Release). Pause() returns once the mapper is idle and keeps it so
+// until the matching Resume(); pauses may nest.
+class LocalMappingControl {
+ public:
+  virtual ~LocalMappingControl() = default;
+  virtual void Pause() = 0;
+  virtual void Resume() = 0;
+};
+
+// Pauses `control` (may be null: nothing to pause) for the scope.
+class ScopedLocalMappingPause {
+ public:
+  explicit ScopedLocalMappingPause(LocalMappingControl* control) : control_(control) {
+    if (control_ != nullptr) control_->Pause();
+  }
+  ~ScopedLocalMappingPause() {
+    if (control_ != nullptr) control_->Resume();
+  }
+  ScopedLocalMappingPause(const ScopedLocalMappingPause&) = delete;
+  ScopedLocalMappingPause& operator=(const ScopedLocalMappingPause&) = delete;
+
+ private:
+  LocalMappingControl* control_;
+};
+
 // ORB-SLAM's LocalMapping, thread-agnostic: ProcessKeyFrame() runs every step for one keyframe
 // that the tracker has already added to the map. It takes the map's locks itself (read locks for
 // the searches and to copy the BA window out, short write locks to apply changes).

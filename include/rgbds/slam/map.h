@@ -13,6 +13,7 @@
 
 #include "rgbds/core/pose.h"
 #include "rgbds/slam/keyframe.h"
+#include "rgbds/slam/keyframe_database.h"
 #include "rgbds/slam/map_point.h"
 
 namespace rgbds::slam {
@@ -66,9 +67,9 @@ class Map {
   // Recomputes the keyframe's covisibility edges from its points (both directions) and, the first
   // time, attaches it to the spanning tree under its strongest neighbour.
   void UpdateConnections(KeyFrame* keyframe, const WriteLock& lock);
-  // Culls a keyframe: drops its observations and edges and reattaches its children to the
-  // spanning tree (each to its most covisible candidate parent). The first keyframe is never
-  // culled.
+  // Culls a keyframe: drops its observations and edges, removes it from the keyframe database
+  // and reattaches its children to the spanning tree (each to its most covisible candidate
+  // parent). The first keyframe and keyframes with loop edges are never culled.
   void SetBad(KeyFrame* keyframe, const WriteLock& lock);
   // Removes every keyframe and point, flagging them bad and disconnected (the objects stay alive
   // while referenced elsewhere, so a thread still holding one adds nothing to the new map).
@@ -81,6 +82,8 @@ class Map {
   std::size_t KeyFrameCount() const { return keyframes_.size(); }
   std::size_t MapPointCount() const { return points_.size(); }
   KeyFrame* FirstKeyFrame() const { return first_keyframe_; }
+  // Place recognition over the good keyframes that have a bag of words.
+  const KeyFrameDatabase& database() const { return database_; }
   // T_cam_world of a keyframe, following the spanning tree up from a culled one.
   Pose KeyFramePose(const KeyFrame* keyframe) const;
   // Incremented by every change (a cheap "has anything moved" check for observers).
@@ -96,6 +99,7 @@ class Map {
   std::vector<std::shared_ptr<KeyFrame>> culled_keyframes_;      // kept alive for pointers
   std::map<std::int64_t, std::shared_ptr<MapPoint>> points_;
   KeyFrame* first_keyframe_ = nullptr;
+  KeyFrameDatabase database_;
   std::uint64_t version_ = 0;
 };
 

@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "rgbds/core/pose.h"
+#include "rgbds/features/vocabulary.h"
 #include "rgbds/slam/frame.h"
 #include "rgbds/slam/keyframe.h"
 #include "rgbds/slam/map.h"
@@ -50,6 +51,28 @@ int SearchLocalPoints(
 // needed: reference-keyframe tracking and relocalisation until a vocabulary is available), best
 // distance below kHammingThresholdLow, ratio test, one-to-one, orientation consistency.
 int SearchByDescriptors(const KeyFrame& keyframe, float ratio, Frame* current);
+
+// Relocalisation: the keyframe's map points matched to the frame's keypoints by descriptor
+// within the same vocabulary node (the bags' direct indices), best distance below
+// kHammingThresholdLow, ratio test, one-to-one, orientation consistency. `frame_bow` is the
+// frame's bag of words; the keyframe must have one. Returns the number of matches.
+int SearchByBow(const KeyFrame& keyframe, const features::BagOfWords& frame_bow, float ratio,
+                Frame* current);
+
+// Loop verification: for each keypoint of `a` with a map point, the map point of `b` whose
+// keypoint matches it by descriptor within the same vocabulary node (same rules as above).
+// `matches` gets one entry per keypoint of a (null: none). Returns the number of matches.
+int SearchByBow(const KeyFrame& a, const KeyFrame& b, float ratio,
+                std::vector<std::shared_ptr<MapPoint>>* matches);
+
+// Loop verification: `points` projected into `keyframe` at the pose `T_cam_world` (the loop's
+// corrected pose) and matched in a window of radius_factor * scale of the predicted level to its
+// keypoints not yet in `matches` (one entry per keypoint, null: none), by best distance below
+// kHammingThresholdLow. Points already in `matches` are skipped. Returns the number of new
+// matches.
+int SearchByProjection(const KeyFrame& keyframe, const Pose& T_cam_world,
+                       const std::vector<std::shared_ptr<MapPoint>>& points, double radius_factor,
+                       std::vector<std::shared_ptr<MapPoint>>* matches);
 
 // Candidate pairs (index in a, index in b) of keypoints without map points in either keyframe
 // that satisfy the epipolar constraint (3.84 sigma^2 of b's level), best distance below

@@ -13,6 +13,7 @@
 
 #include "rgbds/io/dataset.h"
 #include "rgbds/slam/local_mapper.h"
+#include "rgbds/slam/loop_closer.h"
 #include "rgbds/slam/tracker.h"
 
 namespace rgbds::slam {
@@ -23,9 +24,16 @@ namespace rgbds::slam {
 //
 // Errors: an exception on the worker stops it; it is rethrown by the next InsertKeyFrame(),
 // Flush() or Stop() call.
-class LocalMappingThread : public KeyFrameSink {
+//
+// It is also loop closing's LocalMappingControl: Pause() waits until the keyframe in progress is
+// done (asking a running BA to stop) and holds the queue until Resume().
+class LocalMappingThread : public KeyFrameSink, public LocalMappingControl {
  public:
-  LocalMappingThread(std::unique_ptr<LocalMapper> mapper, std::size_t capacity = 8);
+  // Called on the worker with each keyframe once it is mapped (the loop closing stage).
+  using KeyFrameCallback = std::function<void(KeyFrame*)>;
+
+  LocalMappingThread(std::unique_ptr<LocalMapper> mapper, std::size_t capacity = 8,
+                     KeyFrameCallback on_mapped = {});
   // Stops the worker after the keyframes already queued.
   ~LocalMappingThread() override;
 
@@ -36,6 +44,9 @@ class LocalMappingThread : public KeyFrameSink {
   std::size_t QueuedKeyFrames() const override;
   void InterruptBundleAdjustment() override;
   void InsertKeyFrame(KeyFrame* keyframe) override;
+
+  void Pause() override;
+  void Resume() override;
 
   // Waits until every queued keyframe is processed.
   void Flush();
@@ -50,10 +61,12 @@ class LocalMappingThread : public KeyFrameSink {
 
   std::unique_ptr<LocalMapper> mapper_;
   std::size_t capacity_;
+  KeyFrameCallback on_mapped_;
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   std::deque<KeyFrame*> queue_;
   bool busy_ = false;
+  int pauses_ = 0;
   bool stopping_ = false;
   std::exception_ptr error_;
   LocalMappingStats stats_;
@@ -62,17 +75,50 @@ class LocalMappingThread : public KeyFrameSink {
 };
 
 // Sequential mode: the tracker's keyframes are mapped at once, on the tracker's thread, with no
-// BA interruption, so a run is deterministic.
+// BA interruption, then passed to the loop closer (may be null; its global BA should then run in
+// the foreground), so a run is deterministic.
 class InlineLocalMapping : public KeyFrameSink {
  public:
-  explicit InlineLocalMapping(LocalMapper* mapper) : mapper_(mapper) {}
+  explicit InlineLocalMapping(LocalMapper* mapper, LoopCloser* loop_closer = nullptr)
+      : mapper_(mapper), loop_closer_(loop_closer) {}
   bool AcceptsKeyFrames() const override { return true; }
   std::size_t QueuedKeyFrames() const override { return 0; }
   void InterruptBundleAdjustment() override {}
-  void InsertKeyFrame(KeyFrame* keyframe) override { mapper_->ProcessKeyFrame(keyframe); }
+  void InsertKeyFrame(KeyFrame* keyframe) override {
+    mapper_->ProcessKeyFrame(keyframe);
+    if (loop_closer_ != nullptr) loop_closer_->ProcessKeyFrame(keyframe);
+  }
 
  private:
   LocalMapper* mapper_;
+  LoopCloser* loop_closer_;
+};
+
+// The LoopClosing thread: a LoopCloser driven by one worker through an unbounded keyframe queue
+// (local mapping must never block on it; loop detection is fast next to the mapping of a
+// keyframe). Errors are rethrown like LocalMappingThread's.
+class LoopClosingThread {
+ public:
+  explicit LoopClosingThread(LoopCloser* loop_closer);
+  ~LoopClosingThread();
+  LoopClosingThread(const LoopClosingThread&) = delete;
+  LoopClosingThread& operator=(const LoopClosingThread&) = delete;
+
+  void InsertKeyFrame(KeyFrame* keyframe);
+  // Processes every queued keyframe, waits for a running global BA, stops the worker.
+  // Idempotent.
+  void Stop();
+
+ private:
+  void Run();
+
+  LoopCloser* loop_closer_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<KeyFrame*> queue_;
+  bool stopping_ = false;
+  std::exception_ptr error_;
+  std::thread worker_;
 };
 
 // The Tracking thread: a Tracker fed through a bounded frame queue (AddFrame() blocks while

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -9,6 +10,7 @@
 #include "rgbds/core/pose.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/features/orb_extractor.h"
+#include "rgbds/features/vocabulary.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/io/trajectory_io.h"
 #include "rgbds/slam/frame.h"
@@ -54,12 +56,22 @@ struct TrackerOptions {
   // A lost tracker with at most this many keyframes in the map starts a new map.
   int reset_when_lost_with_keyframes = 5;
   PoseOptimizationOptions pose_optimization;
+  // Test hook (0 = off): the local map is limited to the newest this many keyframes and the
+  // points they created, as if the scene were too large for older parts to come back into view.
+  // Tracking then drifts like visual odometry until a loop is closed (the loop-closing tests and
+  // figures use it to give loop closure real drift to correct).
+  int odometry_horizon_keyframes = 0;
+  // Test hook (0 = off): each new keyframe's pose is turned by this many degrees about its
+  // camera's vertical axis before its points are created, a deliberate heading drift (with the
+  // horizon, older content cannot pull it back).
+  double drift_degrees_per_keyframe = 0.0;
 
   static TrackerOptions FromSettings(const Settings& settings);
   void Check() const;
 };
 
 struct FrameTrackingStats {
+  std::chrono::steady_clock::time_point started;  // when Track() began on this frame
   std::size_t frame_index = 0;
   double timestamp = 0.0;
   TrackingState state = TrackingState::kNotInitialised;
@@ -81,7 +93,11 @@ struct FrameTrackingStats {
 // every later correction of the keyframes.
 class Tracker {
  public:
-  Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map, KeyFrameSink* sink);
+  // `vocabulary` (may be null; must outlive the tracker): keyframes get bags of words for place
+  // recognition, and relocalisation searches the keyframe database. Without one, relocalisation
+  // ranks keyframes by thumbnail correlation.
+  Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map, KeyFrameSink* sink,
+          const features::Vocabulary* vocabulary = nullptr);
 
   FrameTrackingStats Track(const FrameData& frame);
 
@@ -118,6 +134,10 @@ class Tracker {
   bool NeedNewKeyFrame(int inliers) const;
   void CreateNewKeyFrame(const FrameData& data);
   KeyFrameImages ImagesOf(const FrameData& data) const;
+  // The current frame's bag of words (computed once per frame), null without a vocabulary.
+  std::shared_ptr<const features::BagOfWords> CurrentBagOfWords();
+  // Keyframes to try for relocalisation, best first.
+  std::vector<KeyFrame*> RelocalisationCandidates();
   void StartNewMap();
   // Passes a keyframe to the sink, timing the call (sink_ms_).
   void HandToSink(KeyFrame* keyframe);
@@ -127,6 +147,8 @@ class Tracker {
   features::OrbExtractor extractor_;
   Map* map_;
   KeyFrameSink* sink_;
+  const features::Vocabulary* vocabulary_;
+  std::shared_ptr<const features::BagOfWords> current_bow_;
 
   TrackingState state_ = TrackingState::kNotInitialised;
   std::int64_t next_frame_id_ = 0;

@@ -38,3 +38,8 @@ add_executable(rgbds_vocabulary_benchmark vocabulary_benchmark.cc)
 target_link_libraries(rgbds_vocabulary_benchmark PRIVATE rgbds_features rgbds_synth rgbds_io
                       benchmark::benchmark opencv_imgproc)
 rgbds_target_defaults(rgbds_vocabulary_benchmark)
+
+add_executable(rgbds_place_recognition place_recognition.cc)
+target_link_libraries(rgbds_place_recognition PRIVATE rgbds_slam_core rgbds_features rgbds_io
+                      CLI11::CLI11 nlohmann_json::nlohmann_json)
+rgbds_target_defaults(rgbds_place_recognition)

@@ -176,6 +176,7 @@ int RunTrack(const TrackArguments& arguments) {
   }
   slam::LocalMapperOptions mapper_options;
   mapper_options.bundle_adjustment = !arguments.no_local_ba;
+  mapper_options.horizon_keyframes = arguments.odometry_horizon;
   slam::LoopClosingOptions loop_options;
   loop_options.background_global_bundle_adjustment = !arguments.sequential;
 

@@ -39,6 +39,10 @@ bool ReprojectsWell(const KeyFrame& keyframe, std::size_t index, const Eigen::Ve
 
 }  // namespace
 
+bool LocalMapper::BeyondHorizon(const KeyFrame* other, const KeyFrame* keyframe) const {
+  return options_.horizon_keyframes > 0 && other->id <= keyframe->id - options_.horizon_keyframes;
+}
+
 void LocalMapperOptions::Check() const {
   RGBDS_CHECK(triangulation_neighbours >= 0 && fuse_neighbours >= 0 && fuse_second_neighbours >= 0,
               "local mapper neighbour counts are {}, {}, {}, expected >= 0",
@@ -50,6 +54,8 @@ void LocalMapperOptions::Check() const {
               "local mapper min_found_ratio is {}, expected in [0, 1]", min_found_ratio);
   RGBDS_CHECK(redundant_ratio > 0.0 && redundant_ratio <= 1.0,
               "local mapper redundant_ratio is {}, expected in (0, 1]", redundant_ratio);
+  RGBDS_CHECK(horizon_keyframes >= 0, "local mapper horizon_keyframes is {}, expected >= 0",
+              horizon_keyframes);
   RGBDS_CHECK(redundant_observers >= 1, "local mapper redundant_observers is {}, expected >= 1",
               redundant_observers);
   bundle.Check();
@@ -119,7 +125,7 @@ void LocalMapper::TriangulateWithNeighbours(KeyFrame* keyframe) {
     const Eigen::Vector3d centre = keyframe->CameraCentre();
     for (KeyFrame* other :
          keyframe->BestCovisibles(static_cast<std::size_t>(options_.triangulation_neighbours))) {
-      if (other->bad) continue;
+      if (other->bad || BeyondHorizon(other, keyframe)) continue;
       const Eigen::Vector3d other_centre = other->CameraCentre();
       if ((other_centre - centre).norm() < baseline) continue;
       for (const auto& [i, j] : SearchForTriangulation(*keyframe, *other)) {
@@ -171,7 +177,10 @@ void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
   std::vector<KeyFrame*> targets;
   for (KeyFrame* neighbour :
        keyframe->BestCovisibles(static_cast<std::size_t>(options_.fuse_neighbours))) {
-    if (neighbour->bad || neighbour->fuse_target_for_keyframe == keyframe->id) continue;
+    if (neighbour->bad || neighbour->fuse_target_for_keyframe == keyframe->id ||
+        BeyondHorizon(neighbour, keyframe)) {
+      continue;
+    }
     neighbour->fuse_target_for_keyframe = keyframe->id;
     targets.push_back(neighbour);
   }
@@ -179,7 +188,8 @@ void LocalMapper::FuseWithNeighbours(KeyFrame* keyframe) {
   for (std::size_t t = 0; t < first_ring; ++t) {
     for (KeyFrame* second :
          targets[t]->BestCovisibles(static_cast<std::size_t>(options_.fuse_second_neighbours))) {
-      if (second->bad || second == keyframe || second->fuse_target_for_keyframe == keyframe->id) {
+      if (second->bad || second == keyframe || second->fuse_target_for_keyframe == keyframe->id ||
+          BeyondHorizon(second, keyframe)) {
         continue;
       }
       second->fuse_target_for_keyframe = keyframe->id;
@@ -223,7 +233,7 @@ void LocalMapper::RunBundleAdjustment(KeyFrame* keyframe, const std::atomic<bool
           static_cast<int>(local.size()) >= options_.max_window_keyframes) {
         break;
       }
-      if (neighbour->bad) continue;
+      if (neighbour->bad || BeyondHorizon(neighbour, keyframe)) continue;
       neighbour->local_ba_for_keyframe = mark;
       local.push_back(neighbour);
     }
@@ -240,7 +250,7 @@ void LocalMapper::RunBundleAdjustment(KeyFrame* keyframe, const std::atomic<bool
     for (const auto& point : points) {
       for (const auto& [observer, index] : point->observations) {
         if (observer->bad || observer->local_ba_for_keyframe == mark ||
-            observer->fixed_ba_for_keyframe == mark) {
+            observer->fixed_ba_for_keyframe == mark || BeyondHorizon(observer, keyframe)) {
           continue;
         }
         observer->fixed_ba_for_keyframe = mark;

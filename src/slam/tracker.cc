@@ -70,6 +70,9 @@ void TrackerOptions::Check() const {
   RGBDS_CHECK(max_frames_between_keyframes > 0,
               "tracker max_frames_between_keyframes is {}, expected > 0",
               max_frames_between_keyframes);
+  RGBDS_CHECK(drift_degrees_per_keyframe == 0.0 || odometry_horizon_keyframes > 0,
+              "tracker drift_degrees_per_keyframe {} needs odometry_horizon_keyframes > 0",
+              drift_degrees_per_keyframe);
   RGBDS_CHECK(odometry_horizon_keyframes >= 0,
               "tracker odometry_horizon_keyframes is {}, expected >= 0",
               odometry_horizon_keyframes);
@@ -123,6 +126,11 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
 
   bool tracked = false;
   int inliers = 0;
+  // The frame's pose relative to its reference keyframe, taken under the same lock as the pose
+  // itself: a loop correction may move the map right after, and the relative pose follows it.
+  TrajectoryRecord record;
+  record.timestamp = data.timestamp;
+  std::optional<Pose> velocity;
   {
     const Map::ReadLock lock = map_->LockForReading();
     ReplaceFusedPointsInLastFrame();
@@ -139,11 +147,21 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     }
     if (tracked) tracked = TrackLocalMap(&inliers);
     if (!tracked && stats.relocalised) stats.relocalised = false;
+    if (tracked) {
+      record.reference = reference_keyframe_;
+      record.T_cam_reference =
+          *current_.T_cam_world * map_->KeyFramePose(reference_keyframe_).inverse();
+      const TrajectoryRecord& previous = trajectory_.back();
+      if (previous.reference != nullptr) {
+        velocity = *current_.T_cam_world *
+                   (previous.T_cam_reference * map_->KeyFramePose(previous.reference)).inverse();
+      }
+    }
   }
 
   if (tracked) {
     state_ = TrackingState::kOk;
-    velocity_ = *current_.T_cam_world * last_.T_cam_world->inverse();
+    velocity_ = velocity;
     bool need_keyframe = false;
     {
       const Map::ReadLock lock = map_->LockForReading();
@@ -155,7 +173,7 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
       need_keyframe = NeedNewKeyFrame(inliers);
     }
     if (need_keyframe) {
-      CreateNewKeyFrame(data);
+      CreateNewKeyFrame(data, &record);
       stats.keyframe = true;
     }
     current_.DiscardOutliers();
@@ -174,14 +192,6 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     }
   }
 
-  TrajectoryRecord record;
-  record.timestamp = data.timestamp;
-  if (state_ == TrackingState::kOk) {
-    const Map::ReadLock lock = map_->LockForReading();
-    record.reference = reference_keyframe_;
-    record.T_cam_reference =
-        *current_.T_cam_world * map_->KeyFramePose(reference_keyframe_).inverse();
-  }
   trajectory_.push_back(record);
   if (state_ == TrackingState::kOk) last_ = current_;
   stats.state = state_;
@@ -570,17 +580,12 @@ bool Tracker::NeedNewKeyFrame(int inliers) const {
   return sink_->QueuedKeyFrames() < 3;
 }
 
-void Tracker::CreateNewKeyFrame(const FrameData& data) {
-  if (options_.drift_degrees_per_keyframe != 0.0) {
-    const double angle = options_.drift_degrees_per_keyframe * 3.14159265358979323846 / 180.0;
-    const Pose turn =
-        MakePose(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()).toRotationMatrix(),
-                 Eigen::Vector3d::Zero());
-    current_.T_cam_world = turn * *current_.T_cam_world;
-  }
+void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record) {
   KeyFrame* keyframe = nullptr;
   {
     Map::WriteLock lock = map_->LockForWriting();
+    // The map may have been corrected since the frame was tracked.
+    current_.T_cam_world = record->T_cam_reference * map_->KeyFramePose(record->reference);
     auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data),
                                               CurrentBagOfWords());
     for (std::size_t i = 0; i < current_.size(); ++i) {
@@ -611,12 +616,35 @@ void Tracker::CreateNewKeyFrame(const FrameData& data) {
       }
     }
     map_->UpdateConnections(keyframe, lock);
+    if (options_.drift_degrees_per_keyframe != 0.0) InjectDrift(keyframe, lock);
   }
   reference_keyframe_ = keyframe;
   current_.reference_keyframe = keyframe;
   last_keyframe_ = keyframe;
   last_keyframe_frame_id_ = current_.id;
+  record->reference = keyframe;
+  record->T_cam_reference = Pose::Identity();
   HandToSink(keyframe);
+}
+
+void Tracker::InjectDrift(KeyFrame* newest, const Map::WriteLock& lock) {
+  const std::int64_t first_moved = newest->id - 2 * options_.odometry_horizon_keyframes + 1;
+  const Pose T_world_cam = newest->T_world_cam();
+  const Eigen::Vector3d axis = T_world_cam.rotation() * Eigen::Vector3d::UnitY();
+  const double angle = options_.drift_degrees_per_keyframe * 3.14159265358979323846 / 180.0;
+  // p' = C p: a turn about the axis through the camera centre.
+  Pose C = Pose::Identity();
+  C.linear() = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  C.translation() = T_world_cam.translation() - C.linear() * T_world_cam.translation();
+  for (KeyFrame* keyframe : map_->KeyFrames()) {
+    if (keyframe->id >= first_moved) keyframe->T_cam_world = keyframe->T_cam_world * C.inverse();
+  }
+  for (const auto& point : map_->MapPoints()) {
+    if (point->first_keyframe_id < first_moved) continue;
+    point->p_world = C * point->p_world;
+    map_->UpdatePointStatistics(point.get(), lock);
+  }
+  current_.T_cam_world = *current_.T_cam_world * C.inverse();
 }
 
 void Tracker::HandToSink(KeyFrame* keyframe) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdio>
 #include <memory>
 #include <set>
 #include <string>
@@ -33,10 +34,17 @@ class LoopClosingEndToEnd : public ::testing::Test {
   static void SetUpTestSuite() { sequence_ = std::make_unique<SyntheticSequence>(); }
   static void TearDownTestSuite() { sequence_.reset(); }
 
-  static TrackerOptions Options(int horizon) {
+  static TrackerOptions Options(int horizon, double drift_degrees = 0.0) {
     TrackerOptions options = test_support::TestTrackerOptions(sequence_->settings());
     options.odometry_horizon_keyframes = horizon;
+    options.drift_degrees_per_keyframe = drift_degrees;
     return options;
+  }
+  static LoopSetup Setup(int horizon, bool loop_closing) {
+    LoopSetup setup;
+    setup.loop_closing = loop_closing;
+    setup.local_mapping.horizon_keyframes = horizon;
+    return setup;
   }
 
   static std::unique_ptr<SyntheticSequence> sequence_;
@@ -53,10 +61,15 @@ std::vector<std::size_t> KeyFrameFrames(const RunResult& result) {
   return frames;
 }
 
+// A deliberate heading drift (0.3 degrees per keyframe, about 10 degrees over the loop, with
+// the horizon so that nothing local can undo it).
+constexpr double kDriftDegrees = 0.3;
+
 TEST_F(LoopClosingEndToEnd, ClosesTheLoopWhereTheCameraRevisitsTheStart) {
   const std::vector<FrameData> frames = sequence_->Frames(0, sequence_->size());
-  const LoopSetup loop;
-  const RunResult result = RunSequential(Options(kHorizon), sequence_->camera(), frames, &loop);
+  const LoopSetup loop = Setup(kHorizon, true);
+  const RunResult result =
+      RunSequential(Options(kHorizon, kDriftDegrees), sequence_->camera(), frames, &loop);
   ASSERT_TRUE(result.loops.has_value());
   for (const FrameTrackingStats& stats : result.stats) {
     EXPECT_EQ(stats.state, TrackingState::kOk) << "frame " << stats.frame_index;
@@ -81,14 +94,28 @@ TEST_F(LoopClosingEndToEnd, ClosesTheLoopWhereTheCameraRevisitsTheStart) {
     EXPECT_GE(closure.matches, LoopClosingOptions{}.min_loop_matches);
     EXPECT_TRUE(closure.global_bundle_applied);
   }
-  EXPECT_LT(test_support::AteRmse(result.trajectory, sequence_->ReferenceOf(frames)), 0.025);
+  // The same run without loop closing keeps the drift: the loop must at least halve the ATE (the
+  // issue's target). Measured 2026-12: 8.11 cm without, 0.77 cm with.
+  const LoopSetup open = Setup(kHorizon, false);
+  const RunResult drifted =
+      RunSequential(Options(kHorizon, kDriftDegrees), sequence_->camera(), frames, &open);
+  const double ate_closed =
+      test_support::AteRmse(result.trajectory, sequence_->ReferenceOf(frames));
+  const double ate_drifted =
+      test_support::AteRmse(drifted.trajectory, sequence_->ReferenceOf(frames));
+  std::printf("ATE RMSE with loop closing %.2f cm, without %.2f cm\n", 100.0 * ate_closed,
+              100.0 * ate_drifted);
+  EXPECT_GT(ate_drifted, 0.03) << "the drift hook did not drift";
+  EXPECT_LE(ate_closed, 0.5 * ate_drifted);
+  EXPECT_LT(ate_closed, 0.025);
 }
 
 TEST_F(LoopClosingEndToEnd, ClosesNoLoopOnASequenceThatNeverRevisits) {
   // A bit over half of the loop: every place is seen from one side only.
   const std::vector<FrameData> frames = sequence_->Frames(0, 90);
-  const LoopSetup loop;
-  const RunResult result = RunSequential(Options(kHorizon), sequence_->camera(), frames, &loop);
+  const LoopSetup loop = Setup(kHorizon, true);
+  const RunResult result =
+      RunSequential(Options(kHorizon, kDriftDegrees), sequence_->camera(), frames, &loop);
   ASSERT_TRUE(result.loops.has_value());
   EXPECT_GT(result.loops->queries, 0u) << "the detector was never asked";
   EXPECT_TRUE(result.loops->loops.empty()) << result.loops->loops.size() << " false loops, first "

@@ -147,6 +147,7 @@ struct LoopSetup {
   const features::Vocabulary* vocabulary = &features::DefaultVocabulary();
   bool loop_closing = true;
   LoopClosingOptions options;
+  LocalMapperOptions local_mapping;  // also used without loop closing
 };
 
 struct RunResult {
@@ -170,7 +171,7 @@ inline RunResult RunSequential(const TrackerOptions& options, const PinholeCamer
                                const std::vector<FrameData>& frames,
                                const LoopSetup* loop = nullptr) {
   Map map;
-  LocalMapper mapper(LocalMapperOptions{}, &map);
+  LocalMapper mapper(loop != nullptr ? loop->local_mapping : LocalMapperOptions{}, &map);
   std::unique_ptr<LoopCloser> closer;
   if (loop != nullptr && loop->loop_closing) {
     LoopClosingOptions loop_options = loop->options;
@@ -196,10 +197,12 @@ inline RunResult RunThreaded(const TrackerOptions& options, const PinholeCamera&
   Map map;
   RunResult result;
   std::unique_ptr<LoopClosingThread> loop_thread;
-  LocalMappingThread mapping(std::make_unique<LocalMapper>(LocalMapperOptions{}, &map), 8,
-                             [&loop_thread](KeyFrame* keyframe) {
-                               if (loop_thread != nullptr) loop_thread->InsertKeyFrame(keyframe);
-                             });
+  LocalMappingThread mapping(
+      std::make_unique<LocalMapper>(loop != nullptr ? loop->local_mapping : LocalMapperOptions{},
+                                    &map),
+      8, [&loop_thread](KeyFrame* keyframe) {
+        if (loop_thread != nullptr) loop_thread->InsertKeyFrame(keyframe);
+      });
   std::unique_ptr<LoopCloser> closer;
   if (loop != nullptr && loop->loop_closing) {
     closer = std::make_unique<LoopCloser>(loop->options, &map, &mapping);

@@ -32,6 +32,10 @@ struct LocalMapperOptions {
   // `redundant_observers` other keyframes at the same or a finer scale.
   double redundant_ratio = 0.9;
   int redundant_observers = 3;
+  // Test hook (0 = off), the local mapper's half of TrackerOptions::odometry_horizon_keyframes:
+  // triangulation, fusion and local BA (free and fixed keyframes) only involve the keyframes
+  // among the newest this many.
+  int horizon_keyframes = 0;
 
   void Check() const;
 };
@@ -107,6 +111,7 @@ class LocalMapper {
   void FuseWithNeighbours(KeyFrame* keyframe);
   void RunBundleAdjustment(KeyFrame* keyframe, const std::atomic<bool>* abort_bundle);
   void CullRedundantKeyFrames(KeyFrame* keyframe);
+  bool BeyondHorizon(const KeyFrame* other, const KeyFrame* keyframe) const;
 
   LocalMapperOptions options_;
   Map* map_;

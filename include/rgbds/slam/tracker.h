@@ -61,9 +61,12 @@ struct TrackerOptions {
   // Tracking then drifts like visual odometry until a loop is closed (the loop-closing tests and
   // figures use it to give loop closure real drift to correct).
   int odometry_horizon_keyframes = 0;
-  // Test hook (0 = off): each new keyframe's pose is turned by this many degrees about its
-  // camera's vertical axis before its points are created, a deliberate heading drift (with the
-  // horizon, older content cannot pull it back).
+  // Test hook (0 = off; needs the horizon): a deliberate heading drift. At each new keyframe
+  // the recent part of the map (the keyframes of the last 2 x horizon and the points they
+  // created, with the current frame) turns by this many degrees about the vertical axis through
+  // the current camera. The turn is rigid and reaches back beyond what tracking and local BA
+  // look at, so nothing local can see or undo it, as with odometry drift in a large scene; only
+  // a loop closure can.
   double drift_degrees_per_keyframe = 0.0;
 
   static TrackerOptions FromSettings(const Settings& settings);
@@ -132,7 +135,11 @@ class Tracker {
   // points (temporary motion-model points not counted).
   int OptimizeAndKeepInliers();
   bool NeedNewKeyFrame(int inliers) const;
-  void CreateNewKeyFrame(const FrameData& data);
+  // Makes the current frame a keyframe; `record` (the frame's pose relative to its reference)
+  // is re-based on the new keyframe.
+  void CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record);
+  // The drift test hook (see TrackerOptions::drift_degrees_per_keyframe).
+  void InjectDrift(KeyFrame* newest, const Map::WriteLock& lock);
   KeyFrameImages ImagesOf(const FrameData& data) const;
   // The current frame's bag of words (computed once per frame), null without a vocabulary.
   std::shared_ptr<const features::BagOfWords> CurrentBagOfWords();

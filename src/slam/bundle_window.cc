@@ -2,9 +2,27 @@
 
 #include <deque>
 #include <map>
+#include <set>
 #include <utility>
 
 namespace rgbds::slam {
+
+namespace {
+
+// Culled keyframes keep their pose relative to their parent: when a correction moved the good
+// ancestor one hangs from, it moved too (its Gaussians must follow).
+void AppendCulledFollowers(const Map& map, std::vector<KeyFramePoseUpdate>* updates) {
+  std::set<std::int64_t> moved;
+  for (const KeyFramePoseUpdate& update : *updates) moved.insert(update.keyframe_id);
+  for (KeyFrame* culled : map.CulledKeyFrames()) {
+    const KeyFrame* ancestor = culled->parent;
+    while (ancestor != nullptr && ancestor->bad) ancestor = ancestor->parent;
+    if (ancestor == nullptr || moved.count(ancestor->id) == 0) continue;
+    updates->push_back({culled->id, map.KeyFramePose(culled).inverse()});
+  }
+}
+
+}  // namespace
 
 BundleWindow MakeBundleWindow(const Map& map, const std::vector<KeyFrame*>& free_keyframes,
                               const std::vector<KeyFrame*>& fixed_keyframes,
@@ -55,6 +73,7 @@ std::vector<KeyFramePoseUpdate> ApplyBundleWindow(const BundleWindow& window, Ma
     keyframe->T_cam_world = window.problem.keyframes[k].T_cam_world;
     updates.push_back({keyframe->id, keyframe->T_world_cam()});
   }
+  AppendCulledFollowers(*map, &updates);
   for (const BundleObservation& observation : window.problem.observations) {
     if (!observation.outlier) continue;
     MapPoint* point = window.points[static_cast<std::size_t>(observation.point)].get();
@@ -101,17 +120,20 @@ std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
   std::vector<KeyFramePoseUpdate> updates;
   for (KeyFrame* keyframe : map->KeyFrames()) {
     const auto found = new_pose.find(keyframe);
-    if (found == new_pose.end()) continue;
+    if (found == new_pose.end() || found->second.matrix() == keyframe->T_cam_world.matrix()) {
+      continue;
+    }
     keyframe->T_cam_world = found->second;
     updates.push_back({keyframe->id, keyframe->T_world_cam()});
   }
+  AppendCulledFollowers(*map, &updates);
   for (const auto& [point, p_world] : solved_points) {
     if (!point->bad) point->p_world = p_world;
   }
   for (const auto& [point, p_reference] : in_reference) {
     point->p_world = map->KeyFramePose(point->reference_keyframe).inverse() * p_reference;
   }
-  for (const auto& point : points) map->UpdatePointStatistics(point.get(), lock);
+  for (const auto& point : points) map->UpdatePointGeometry(point.get(), lock);
   return updates;
 }
 

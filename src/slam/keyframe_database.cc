@@ -55,18 +55,22 @@ std::vector<KeyFrame*> KeyFrameDatabase::Candidates(const features::BowVector& q
     excluded.insert(exclude);
     for (const auto& [other, weight] : exclude->connection_weights) excluded.insert(other);
   }
-  // Keyframes sharing words with the query, with the number of words shared (ordered by id, so
-  // that ties resolve the same way in every run).
-  std::map<KeyFrame*, int, KeyFrameIdLess> common_words;
+  // Keyframes sharing words with the query, with the number of words shared (then ordered by
+  // id, so that ties resolve the same way in every run).
+  std::unordered_map<KeyFrame*, int> counts;
   for (const auto& [word, weight] : query) {
     const auto list = inverted_.find(word);
     if (list == inverted_.end()) continue;
-    for (KeyFrame* keyframe : list->second) {
-      if (keyframe->bad || excluded.count(keyframe) != 0) continue;
-      ++common_words[keyframe];
-    }
+    for (KeyFrame* keyframe : list->second) ++counts[keyframe];
+  }
+  std::vector<std::pair<KeyFrame*, int>> common_words;
+  common_words.reserve(counts.size());
+  for (const auto& [keyframe, count] : counts) {
+    if (!keyframe->bad && excluded.count(keyframe) == 0) common_words.emplace_back(keyframe, count);
   }
   if (common_words.empty()) return {};
+  std::sort(common_words.begin(), common_words.end(),
+            [](const auto& a, const auto& b) { return a.first->id < b.first->id; });
   int max_common = 0;
   for (const auto& [keyframe, count] : common_words) max_common = std::max(max_common, count);
   const int min_common = static_cast<int>(0.8 * max_common);

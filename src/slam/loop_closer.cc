@@ -72,6 +72,10 @@ void LoopClosingOptions::Check() const {
               "loop closing keyframes_between_loops is {}, expected >= 0", keyframes_between_loops);
   RGBDS_CHECK(consistency_threshold >= 0, "loop closing consistency_threshold is {}, expected >= 0",
               consistency_threshold);
+  RGBDS_CHECK(immediate_candidates >= 0 && immediate_confirmations >= 1,
+              "loop closing immediate_candidates {} (expected >= 0) / immediate_confirmations {} "
+              "(expected >= 1)",
+              immediate_candidates, immediate_confirmations);
   RGBDS_CHECK(bow_ratio > 0.0f && bow_ratio <= 1.0f,
               "loop closing bow_ratio is {}, expected in (0, 1]", bow_ratio);
   RGBDS_CHECK(min_bow_matches >= 3 && min_pose_inliers >= 3 && min_loop_matches >= 3,
@@ -113,7 +117,7 @@ bool LoopCloser::ProcessKeyFrame(KeyFrame* keyframe) {
     ++stats_.keyframes;
     if (global_bundle_error_) std::rethrow_exception(global_bundle_error_);
   }
-  const std::vector<KeyFrame*> candidates = DetectCandidates(keyframe);
+  const std::vector<Candidate> candidates = DetectCandidates(keyframe);
   if (candidates.empty()) return false;
   const SteadyTime start = std::chrono::steady_clock::now();
   Verified verified;
@@ -128,8 +132,8 @@ bool LoopCloser::ProcessKeyFrame(KeyFrame* keyframe) {
   return true;
 }
 
-std::vector<KeyFrame*> LoopCloser::DetectCandidates(KeyFrame* keyframe) {
-  std::vector<KeyFrame*> accepted;
+std::vector<LoopCloser::Candidate> LoopCloser::DetectCandidates(KeyFrame* keyframe) {
+  std::vector<Candidate> accepted;
   std::size_t returned = 0;
   double query_ms = 0.0;
   bool queried = false;
@@ -181,25 +185,38 @@ std::vector<KeyFrame*> LoopCloser::DetectCandidates(KeyFrame* keyframe) {
           continued[g] = true;
         }
         if (count >= options_.consistency_threshold && !enough) {
-          accepted.push_back(candidate);
+          accepted.push_back({candidate, true});
           enough = true;
         }
       }
       if (!consistent) groups.emplace_back(std::move(group), 0);
     }
     consistent_groups_ = std::move(groups);
+    // ORB-SLAM3's immediate check: the best database candidates are verified at once too, and
+    // confirmed by the query's neighbours instead of by later keyframes (a loop seen only by the
+    // last keyframes of a sequence would otherwise be missed).
+    std::size_t immediate = 0;
+    for (KeyFrame* candidate : candidates) {
+      if (immediate >= static_cast<std::size_t>(options_.immediate_candidates)) break;
+      const bool listed = std::any_of(accepted.begin(), accepted.end(),
+                                      [&](const Candidate& c) { return c.keyframe == candidate; });
+      if (!listed) accepted.push_back({candidate, false});
+      ++immediate;
+    }
   }
   std::lock_guard<std::mutex> lock(stats_mutex_);
   if (queried) ++stats_.queries;
   stats_.query_ms += query_ms;
   stats_.candidates += returned;
-  stats_.consistent_candidates += accepted.size();
+  stats_.consistent_candidates += static_cast<std::size_t>(std::count_if(
+      accepted.begin(), accepted.end(), [](const Candidate& c) { return c.consistent; }));
   return accepted;
 }
 
-bool LoopCloser::Verify(KeyFrame* keyframe, const std::vector<KeyFrame*>& candidates,
+bool LoopCloser::Verify(KeyFrame* keyframe, const std::vector<Candidate>& candidates,
                         Verified* verified) {
-  for (KeyFrame* candidate : candidates) {
+  for (const Candidate& entry : candidates) {
+    KeyFrame* candidate = entry.keyframe;
     std::vector<std::shared_ptr<MapPoint>> matches;
     std::vector<Eigen::Vector3d> in_keyframe;
     std::vector<Eigen::Vector3d> in_candidate;
@@ -280,6 +297,26 @@ bool LoopCloser::Verify(KeyFrame* keyframe, const std::vector<KeyFrame*>& candid
     spdlog::debug("loop check {} -> {}: {} matches with the loop side's local map", keyframe->id,
                   candidate->id, total);
     if (total < options_.min_loop_matches) continue;
+    if (!entry.consistent) {
+      // Confirmation by the query's best neighbours: moved by the same correction, each must
+      // see the loop side's local map as well.
+      const Pose C = T_cam_world.inverse() * keyframe->T_cam_world;
+      int confirmed = 0;
+      {
+        const Map::ReadLock lock = map_->LockForReading();
+        for (KeyFrame* neighbour :
+             keyframe->BestCovisibles(static_cast<std::size_t>(options_.immediate_confirmations))) {
+          if (neighbour->bad) continue;
+          std::vector<std::shared_ptr<MapPoint>> neighbour_matches(neighbour->size());
+          const int found = SearchByProjection(*neighbour, neighbour->T_cam_world * C.inverse(),
+                                               loop_points, 10.0, &neighbour_matches);
+          spdlog::debug("loop check {} -> {}: neighbour {} sees {} of the loop's points",
+                        keyframe->id, candidate->id, neighbour->id, found);
+          if (found >= options_.min_loop_matches) ++confirmed;
+        }
+      }
+      if (confirmed < options_.immediate_confirmations) continue;
+    }
     verified->loop = candidate;
     verified->T_cam_world = T_cam_world;
     verified->matches = std::move(loop_matches);
@@ -300,26 +337,48 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
   loop.correction_start = std::chrono::steady_clock::now();
   const ScopedLocalMappingPause pause(control_);
 
+  // The searches first, under a read lock, with the poses the correction will give (the
+  // tracker keeps its read access meanwhile); then the changes under a short write lock.
+  std::vector<KeyFrame*> connected;
+  Pose C;
+  std::vector<std::vector<Fusion>> fusions;
+  {
+    const Map::ReadLock lock = map_->LockForReading();
+    if (keyframe->bad || verified.loop->bad) return;
+    connected.push_back(keyframe);
+    for (KeyFrame* neighbour : keyframe->covisible_by_weight) {
+      if (!neighbour->bad) connected.push_back(neighbour);
+    }
+    // The loop's correction as a world transform: old coordinates of the keyframe's side to the
+    // loop side's (p' = C p, T' = T C^-1).
+    C = verified.T_cam_world.inverse() * keyframe->T_cam_world;
+    for (KeyFrame* member : connected) {
+      fusions.push_back(
+          FindFusions(*member, member->T_cam_world * C.inverse(), verified.loop_points, 4.0));
+    }
+  }
+  loop.correction_metres = C.translation().norm();
+  loop.correction_degrees = RotationDegrees(C);
+
   std::vector<KeyFrame*> vertices;
   std::vector<Pose> poses;
   std::vector<PoseGraphEdge> edges;
   std::vector<bool> fixed;
   {
     Map::WriteLock lock = map_->LockForWriting();
+    const SteadyTime locked = std::chrono::steady_clock::now();
+    struct AddLockedTime {
+      LoopClosure* loop;
+      SteadyTime since;
+      ~AddLockedTime() {
+        loop->write_locked_ms += MillisecondsBetween(since, std::chrono::steady_clock::now());
+      }
+    } add_locked_time{&loop, locked};
     if (keyframe->bad || verified.loop->bad) return;
-    map_->UpdateConnections(keyframe, lock);
-    std::vector<KeyFrame*> connected = {keyframe};
-    for (KeyFrame* neighbour : keyframe->covisible_by_weight) {
-      if (!neighbour->bad) connected.push_back(neighbour);
-    }
-    // The loop's correction as a world transform: old coordinates of the keyframe's side to the
-    // loop side's (p' = C p, T' = T C^-1).
-    const Pose C = verified.T_cam_world.inverse() * keyframe->T_cam_world;
-    loop.correction_metres = C.translation().norm();
-    loop.correction_degrees = RotationDegrees(C);
     std::unordered_map<const KeyFrame*, Pose> uncorrected;
     std::set<const MapPoint*> moved;
     for (KeyFrame* member : connected) {
+      if (member->bad) continue;
       uncorrected[member] = member->T_cam_world;
       member->T_cam_world = member->T_cam_world * C.inverse();
       for (const auto& point : member->map_points) {
@@ -339,11 +398,11 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
         map_->AddObservation(loop_point, keyframe, static_cast<int>(i), lock);
       }
     }
-    for (KeyFrame* member : connected) {
-      if (!member->bad) Fuse(member, verified.loop_points, 4.0, map_, lock);
+    for (std::size_t m = 0; m < connected.size(); ++m) {
+      if (!connected[m]->bad) ApplyFusions(connected[m], fusions[m], map_, lock);
     }
     for (const auto& point : map_->MapPoints()) {
-      if (moved.count(point.get()) != 0) map_->UpdatePointStatistics(point.get(), lock);
+      if (moved.count(point.get()) != 0) map_->UpdatePointGeometry(point.get(), lock);
     }
     // New covisibility links across the loop.
     std::map<KeyFrame*, std::set<KeyFrame*, KeyFrameIdLess>, KeyFrameIdLess> loop_links;
@@ -413,11 +472,13 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
   std::vector<KeyFramePoseUpdate> updates;
   {
     Map::WriteLock lock = map_->LockForWriting();
+    const SteadyTime locked = std::chrono::steady_clock::now();
     std::unordered_map<const KeyFrame*, Pose> solved;
     for (std::size_t v = 0; v < vertices.size(); ++v) {
       if (!vertices[v]->bad) solved[vertices[v]] = poses[v];
     }
     updates = ApplyCorrectedPoses(solved, {}, map_, lock);
+    loop.write_locked_ms += MillisecondsBetween(locked, std::chrono::steady_clock::now());
   }
   loop.correction_end = std::chrono::steady_clock::now();
   last_loop_keyframe_id_ = keyframe->id;

@@ -146,11 +146,8 @@ void Map::UpdatePointStatistics(MapPoint* point, const WriteLock& lock) {
   // Representative descriptor: the one with the least median distance to the others.
   std::vector<const std::uint8_t*> descriptors;
   descriptors.reserve(point->observations.size());
-  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
   for (const auto& [keyframe, index] : point->observations) {
     descriptors.push_back(keyframe->features->descriptors.ptr<std::uint8_t>(index));
-    const Eigen::Vector3d ray = point->p_world - keyframe->CameraCentre();
-    if (ray.norm() > 0.0) normal += ray.normalized();
   }
   const std::size_t n = descriptors.size();
   std::size_t best = 0;
@@ -168,6 +165,17 @@ void Map::UpdatePointStatistics(MapPoint* point, const WriteLock& lock) {
     }
   }
   cv::Mat(1, 32, CV_8U, const_cast<std::uint8_t*>(descriptors[best])).copyTo(point->descriptor);
+  UpdatePointGeometry(point, lock);
+}
+
+void Map::UpdatePointGeometry(MapPoint* point, const WriteLock& lock) {
+  CheckLock(lock);
+  if (point->bad || point->observations.empty()) return;
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+  for (const auto& [keyframe, index] : point->observations) {
+    const Eigen::Vector3d ray = point->p_world - keyframe->CameraCentre();
+    if (ray.norm() > 0.0) normal += ray.normalized();
+  }
   if (normal.norm() > 0.0) point->normal = normal.normalized();
 
   KeyFrame* reference = point->reference_keyframe;
@@ -307,6 +315,16 @@ void Map::Clear(const WriteLock& lock) {
   database_.Clear();
   first_keyframe_ = nullptr;
   ++version_;
+}
+
+std::vector<KeyFrame*> Map::CulledKeyFrames() const {
+  std::vector<KeyFrame*> result;
+  for (const auto& keyframe : culled_keyframes_) {
+    // Keyframes of a map that was cleared have no parent: they belong to no map any more.
+    if (keyframe->parent != nullptr) result.push_back(keyframe.get());
+  }
+  std::sort(result.begin(), result.end(), KeyFrameIdLess{});
+  return result;
 }
 
 std::vector<KeyFrame*> Map::KeyFrames() const {

@@ -428,19 +428,21 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const
   return consistent;
 }
 
-int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& points,
-         double radius_factor, Map* map, const Map::WriteLock& lock) {
-  const FrameCalibration& calibration = *keyframe->calibration;
-  const FrameFeatures& features = *keyframe->features;
-  int fused = 0;
-  const Eigen::Vector3d centre = keyframe->CameraCentre();
+std::vector<Fusion> FindFusions(const KeyFrame& keyframe, const Pose& T_cam_world,
+                                const std::vector<std::shared_ptr<MapPoint>>& points,
+                                double radius_factor) {
+  const FrameCalibration& calibration = *keyframe.calibration;
+  const FrameFeatures& features = *keyframe.features;
+  std::vector<Fusion> fusions;
+  const Eigen::Vector3d centre = T_cam_world.inverse().translation();
   std::vector<std::size_t> candidates;
   for (const auto& point : points) {
-    if (point == nullptr || point->bad || point->observations.count(keyframe) != 0) continue;
-    PointProjection projection;
-    if (!ProjectIntoView(*point, keyframe->T_cam_world, centre, calibration, &projection)) {
+    if (point == nullptr || point->bad ||
+        point->observations.count(const_cast<KeyFrame*>(&keyframe)) != 0) {
       continue;
     }
+    PointProjection projection;
+    if (!ProjectIntoView(*point, T_cam_world, centre, calibration, &projection)) continue;
     const double radius =
         radius_factor * calibration.scale_factors[static_cast<std::size_t>(projection.level)];
     features.grid.InArea(static_cast<float>(projection.pixel.x()),
@@ -469,8 +471,22 @@ int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& point
       }
     }
     if (best_index < 0 || best_distance > kHammingThresholdLow) continue;
+    fusions.push_back({point, best_index});
+  }
+  return fusions;
+}
+
+int ApplyFusions(KeyFrame* keyframe, const std::vector<Fusion>& fusions, Map* map,
+                 const Map::WriteLock& lock) {
+  int fused = 0;
+  for (const Fusion& fusion : fusions) {
+    const std::shared_ptr<MapPoint>& point = fusion.point;
+    // Skipped when something changed since the search (an earlier fusion of this list, or
+    // another thread between a read-locked search and this call).
+    if (point->bad || point->observations.count(keyframe) != 0) continue;
     const std::shared_ptr<MapPoint> existing =
-        keyframe->map_points[static_cast<std::size_t>(best_index)];
+        keyframe->map_points[static_cast<std::size_t>(fusion.index)];
+    if (existing == point) continue;
     if (existing != nullptr && !existing->bad) {
       if (existing->observation_count > point->observation_count) {
         map->Replace(point.get(), existing, lock);
@@ -478,11 +494,17 @@ int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& point
         map->Replace(existing.get(), point, lock);
       }
     } else {
-      map->AddObservation(point, keyframe, best_index, lock);
+      map->AddObservation(point, keyframe, fusion.index, lock);
     }
     ++fused;
   }
   return fused;
+}
+
+int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& points,
+         double radius_factor, Map* map, const Map::WriteLock& lock) {
+  return ApplyFusions(
+      keyframe, FindFusions(*keyframe, keyframe->T_cam_world, points, radius_factor), map, lock);
 }
 
 }  // namespace rgbds::slam

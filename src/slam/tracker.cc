@@ -642,7 +642,7 @@ void Tracker::InjectDrift(KeyFrame* newest, const Map::WriteLock& lock) {
   for (const auto& point : map_->MapPoints()) {
     if (point->first_keyframe_id < first_moved) continue;
     point->p_world = C * point->p_world;
-    map_->UpdatePointStatistics(point.get(), lock);
+    map_->UpdatePointGeometry(point.get(), lock);
   }
   current_.T_cam_world = *current_.T_cam_world * C.inverse();
 }

@@ -10,3 +10,8 @@ rgbds_test(rgbds_slam_tests
 rgbds_test(rgbds_slam_thread_tests
   SOURCES slam_threads_test.cc
   DEPS rgbds_slam_core rgbds_synth rgbds_eval rgbds_io)
+# Map consistency for the Gaussians: keyframe corrections from the SLAM back-end reach a
+# GaussianMapper as pose updates (its own executable: it links the Gaussian mapping too).
+rgbds_test(rgbds_slam_gaussian_tests
+  SOURCES gaussian_follow_test.cc
+  DEPS rgbds_slam_core rgbds_gaussian rgbds_synth rgbds_eval rgbds_io)

@@ -29,6 +29,11 @@ struct LoopClosingOptions {
   // A candidate is accepted once its covisibility group was consistent with the candidates of
   // this many consecutive keyframes (ORB-SLAM: 3).
   int consistency_threshold = 3;
+  // ORB-SLAM3's faster path: the best `immediate_candidates` of each query are verified at once
+  // and accepted when the query's `immediate_confirmations` best covisible keyframes, moved by
+  // the same correction, each match the loop side's local map as well (min_loop_matches).
+  int immediate_candidates = 3;
+  int immediate_confirmations = 2;
   // Geometric verification (RGB-D: a rigid transform, no scale).
   float bow_ratio = 0.75f;
   int min_bow_matches = 20;   // descriptor matches within vocabulary nodes
@@ -63,6 +68,7 @@ struct LoopClosure {
   SteadyTime correction_start;  // from pausing local mapping to the corrected map
   SteadyTime correction_end;
   double essential_graph_ms = 0.0;
+  double write_locked_ms = 0.0;  // time the correction held the map's write lock
   // Global BA: whether it ran to the end and was applied, and when.
   bool global_bundle_applied = false;
   bool global_bundle_aborted = false;
@@ -124,8 +130,13 @@ class LoopCloser {
     int match_count = 0;
   };
 
-  std::vector<KeyFrame*> DetectCandidates(KeyFrame* keyframe);
-  bool Verify(KeyFrame* keyframe, const std::vector<KeyFrame*>& candidates, Verified* verified);
+  struct Candidate {
+    KeyFrame* keyframe = nullptr;
+    bool consistent = false;  // through temporal consistency (else: an immediate candidate)
+  };
+
+  std::vector<Candidate> DetectCandidates(KeyFrame* keyframe);
+  bool Verify(KeyFrame* keyframe, const std::vector<Candidate>& candidates, Verified* verified);
   void Correct(KeyFrame* keyframe, const Verified& verified);
   void StartGlobalBundleAdjustment(std::size_t loop_index);
   void RunGlobalBundleAdjustment(std::size_t loop_index);

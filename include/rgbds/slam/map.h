@@ -64,6 +64,9 @@ class Map {
                const WriteLock& lock);
   // Recomputes the point's representative descriptor, normal and scale-invariance range.
   void UpdatePointStatistics(MapPoint* point, const WriteLock& lock);
+  // Only the normal and the range (after a point or its observers moved; the descriptor depends
+  // on the observations alone).
+  void UpdatePointGeometry(MapPoint* point, const WriteLock& lock);
   // Recomputes the keyframe's covisibility edges from its points (both directions) and, the first
   // time, attaches it to the spanning tree under its strongest neighbour.
   void UpdateConnections(KeyFrame* keyframe, const WriteLock& lock);
@@ -82,6 +85,8 @@ class Map {
   std::size_t KeyFrameCount() const { return keyframes_.size(); }
   std::size_t MapPointCount() const { return points_.size(); }
   KeyFrame* FirstKeyFrame() const { return first_keyframe_; }
+  // Keyframes culled from this map (their poses follow their spanning-tree parents), by id.
+  std::vector<KeyFrame*> CulledKeyFrames() const;
   // Place recognition over the good keyframes that have a bag of words.
   const KeyFrameDatabase& database() const { return database_; }
   // T_cam_world of a keyframe, following the spanning tree up from a culled one.

@@ -85,4 +85,18 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const
 int Fuse(KeyFrame* keyframe, const std::vector<std::shared_ptr<MapPoint>>& points,
          double radius_factor, Map* map, const Map::WriteLock& lock);
 
+// Fuse() in two halves, so that a caller can search under a read lock (with the pose the
+// keyframe is about to get) and change the map under a short write lock afterwards.
+struct Fusion {
+  std::shared_ptr<MapPoint> point;
+  int index = -1;  // the keyframe's keypoint it projects onto
+};
+std::vector<Fusion> FindFusions(const KeyFrame& keyframe, const Pose& T_cam_world,
+                                const std::vector<std::shared_ptr<MapPoint>>& points,
+                                double radius_factor);
+// Applies the fusions still valid (the point not bad, not yet observed by the keyframe); returns
+// how many.
+int ApplyFusions(KeyFrame* keyframe, const std::vector<Fusion>& fusions, Map* map,
+                 const Map::WriteLock& lock);
+
 }  // namespace rgbds::slam

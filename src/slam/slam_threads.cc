@@ -142,6 +142,7 @@ void LoopClosingThread::InsertKeyFrame(KeyFrame* keyframe) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (error_) std::rethrow_exception(error_);
+    RGBDS_CHECK(keyframe != nullptr, "null keyframe inserted into the loop closing thread");
     RGBDS_CHECK(!stopping_, "keyframe {} inserted after the loop closing thread stopped",
                 keyframe->id);
     queue_.push_back(keyframe);

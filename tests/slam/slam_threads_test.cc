@@ -319,5 +319,45 @@ TEST_F(ThreadedEndToEnd, AYoungMapRestartedWhileTheMapperRunsDoesNotBreakTrackin
             kThreadedAteBound);
 }
 
+TEST_F(ThreadedEndToEnd, TheLoopClosingThreadClosesTheLoopWhileTrackingGoesOn) {
+  // The whole loop with the drift hook (odometry horizon and 0.3 degrees per keyframe, as in
+  // loop_closer_test.cc): the LoopClosing thread pauses local mapping for the correction and runs
+  // the global BA on its own thread while tracking goes on. (With threads the hook's turns race
+  // with local BA write-backs, so the drift is less exact than in the sequential test.)
+  const std::vector<FrameData> frames = sequence_->Frames(0, sequence_->size());
+  TrackerOptions options = test_support::TestTrackerOptions(sequence_->settings());
+  options.odometry_horizon_keyframes = 3;
+  options.drift_degrees_per_keyframe = 0.3;
+  test_support::LoopSetup loop;
+  loop.local_mapping.horizon_keyframes = 3;
+  const test_support::RunResult result =
+      test_support::RunThreaded(options, sequence_->camera(), frames, &loop);
+  ASSERT_EQ(result.stats.size(), frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(result.stats[i].state, TrackingState::kOk) << "frame " << i;
+  }
+  ASSERT_TRUE(result.loops.has_value());
+  ASSERT_FALSE(result.loops->loops.empty()) << result.loops->queries << " queries";
+  for (const LoopClosure& closure : result.loops->loops) {
+    EXPECT_TRUE(closure.global_bundle_applied || closure.global_bundle_aborted);
+    EXPECT_GE(closure.correction_end, closure.correction_start);
+  }
+  EXPECT_LT(test_support::AteRmse(result.trajectory, sequence_->ReferenceOf(frames)),
+            kThreadedAteBound);
+}
+
+TEST(LoopClosingThread, StopIsIdempotentAndDestructionWithoutStopDoesNotHang) {
+  Map map;
+  LoopCloser closer(LoopClosingOptions{}, &map, nullptr);
+  {
+    LoopClosingThread thread(&closer);
+    thread.Stop();
+    thread.Stop();
+    EXPECT_THROW(thread.InsertKeyFrame(nullptr), Error);
+  }
+  { LoopClosingThread thread(&closer); }
+  EXPECT_THROW(LoopClosingThread(nullptr), Error);
+}
+
 }  // namespace
 }  // namespace rgbds::slam

@@ -86,7 +86,7 @@ nlohmann::json LoopReport(const slam::LoopClosingStats& stats,
                             {"essential_graph_keyframes", loop.essential_graph_keyframes},
                             {"essential_graph_edges", loop.essential_graph_edges},
                             {"essential_graph_ms", loop.essential_graph_ms},
-        {"write_locked_ms", loop.write_locked_ms},
+                            {"write_locked_ms", loop.write_locked_ms},
                             {"correction_ms", std::chrono::duration<double, std::milli>(
                                                   loop.correction_end - loop.correction_start)
                                                   .count()},

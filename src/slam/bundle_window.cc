@@ -110,30 +110,38 @@ std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
     for (KeyFrame* child : keyframe->children) queue.push_back(child);
   }
 
-  const std::vector<std::shared_ptr<MapPoint>> points = map->MapPoints();
-  std::vector<std::pair<MapPoint*, Eigen::Vector3d>> in_reference;
-  for (const auto& point : points) {
-    if (solved_points.count(point.get()) != 0 || point->reference_keyframe == nullptr) continue;
-    in_reference.emplace_back(point.get(),
-                              map->KeyFramePose(point->reference_keyframe) * point->p_world);
-  }
+  // Every point follows its reference keyframe's correction D = T_new^-1 T_old (a world
+  // transform); a solved point then takes its solved position. The viewing direction turns with
+  // D and the distance range stays (it is measured from the reference camera, which moves with
+  // the point): recomputing them from every observer, as after a local BA, would hold the write
+  // lock several times longer on a large map, with tracking waiting.
   std::vector<KeyFramePoseUpdate> updates;
+  std::unordered_map<const KeyFrame*, Pose> correction;  // D per moved keyframe
   for (KeyFrame* keyframe : map->KeyFrames()) {
     const auto found = new_pose.find(keyframe);
     if (found == new_pose.end() || found->second.matrix() == keyframe->T_cam_world.matrix()) {
       continue;
     }
+    correction[keyframe] = found->second.inverse() * keyframe->T_cam_world;
     keyframe->T_cam_world = found->second;
     updates.push_back({keyframe->id, keyframe->T_world_cam()});
   }
   AppendCulledFollowers(*map, &updates);
-  for (const auto& [point, p_world] : solved_points) {
-    if (!point->bad) point->p_world = p_world;
-  }
-  for (const auto& [point, p_reference] : in_reference) {
-    point->p_world = map->KeyFramePose(point->reference_keyframe).inverse() * p_reference;
-  }
-  for (const auto& point : points) map->UpdatePointGeometry(point.get(), lock);
+  // One pass over the points (a large map's points are scattered in memory: each pass costs
+  // cache misses while tracking waits for the lock). A culled reference keyframe moves with its
+  // good ancestor, so its D is the ancestor's.
+  map->ForEachMapPoint([&](MapPoint* point) {
+    const KeyFrame* reference = point->reference_keyframe;
+    while (reference != nullptr && reference->bad) reference = reference->parent;
+    const auto solved_point = solved_points.find(point);
+    const auto found = reference != nullptr ? correction.find(reference) : correction.end();
+    if (found != correction.end()) {
+      point->normal = found->second.rotation() * point->normal;
+      if (solved_point == solved_points.end()) point->p_world = found->second * point->p_world;
+    }
+    if (solved_point != solved_points.end()) point->p_world = solved_point->second;
+  });
+  static_cast<void>(lock);  // held by the caller for every change above
   return updates;
 }
 

@@ -33,8 +33,9 @@ std::vector<KeyFramePoseUpdate> ApplyBundleWindow(const BundleWindow& window, Ma
 // Moves the whole map to new keyframe poses (the caller holds the write lock): the keyframes in
 // `solved` (T_cam_world) get theirs, every other good keyframe (created after the solve's copy)
 // keeps its pose relative to its spanning-tree parent; the points in `solved_points` get their
-// new position, every other point keeps its position in its reference keyframe's camera. Point
-// statistics are refreshed. Returns the keyframes moved.
+// new position, every other point keeps its position in its reference keyframe's camera; the
+// points' viewing directions turn with their reference keyframe. Returns the keyframes moved
+// (and the culled keyframes hanging from them).
 std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
     const std::unordered_map<const KeyFrame*, Pose>& solved,
     const std::unordered_map<MapPoint*, Eigen::Vector3d>& solved_points, Map* map,

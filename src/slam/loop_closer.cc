@@ -12,6 +12,7 @@
 #include "bundle_window.h"
 #include "rgbds/core/error.h"
 #include "rgbds/core/logging.h"
+#include "rgbds/core/thread_priority.h"
 #include "rgbds/slam/global_bundle_adjustment.h"
 #include "rgbds/slam/optim/pose_optimization.h"
 #include "rgbds/slam/orb_matcher.h"
@@ -384,6 +385,7 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
       for (const auto& point : member->map_points) {
         if (point == nullptr || point->bad || !moved.insert(point.get()).second) continue;
         point->p_world = C * point->p_world;
+        point->normal = C.rotation() * point->normal;  // the range is kept: a rigid move
       }
     }
     // The loop's matches replace the keyframe's own points; the loop side's local map is fused
@@ -401,9 +403,7 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
     for (std::size_t m = 0; m < connected.size(); ++m) {
       if (!connected[m]->bad) ApplyFusions(connected[m], fusions[m], map_, lock);
     }
-    for (const auto& point : map_->MapPoints()) {
-      if (moved.count(point.get()) != 0) map_->UpdatePointGeometry(point.get(), lock);
-    }
+
     // New covisibility links across the loop.
     std::map<KeyFrame*, std::set<KeyFrame*, KeyFrameIdLess>, KeyFrameIdLess> loop_links;
     const std::set<KeyFrame*> connected_set(connected.begin(), connected.end());
@@ -478,7 +478,12 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
       if (!vertices[v]->bad) solved[vertices[v]] = poses[v];
     }
     updates = ApplyCorrectedPoses(solved, {}, map_, lock);
-    loop.write_locked_ms += MillisecondsBetween(locked, std::chrono::steady_clock::now());
+    const double applied_ms = MillisecondsBetween(locked, std::chrono::steady_clock::now());
+    spdlog::debug(
+        "loop correction: essential graph applied under the write lock in {:.1f} ms "
+        "(the loop's changes took {:.1f} ms)",
+        applied_ms, loop.write_locked_ms);
+    loop.write_locked_ms += applied_ms;
   }
   loop.correction_end = std::chrono::steady_clock::now();
   last_loop_keyframe_id_ = keyframe->id;
@@ -508,6 +513,8 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
 void LoopCloser::StartGlobalBundleAdjustment(std::size_t loop_index) {
   global_bundle_running_ = true;
   global_bundle_thread_ = std::thread([this, loop_index] {
+    // Background work: tracking keeps the cores when they are busy.
+    LowerCurrentThreadPriority(kBackgroundNice);
     try {
       RunGlobalBundleAdjustment(loop_index);
     } catch (...) {

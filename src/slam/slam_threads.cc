@@ -162,6 +162,9 @@ void LoopClosingThread::Stop() {
 }
 
 void LoopClosingThread::Run() {
+  // Normal priority: the corrections hold the map's write lock (briefly), and a thread of lower
+  // priority preempted while holding it would keep tracking waiting (priority inversion). The
+  // long background work, the global BA, runs on its own thread at a lower priority.
   try {
     while (true) {
       KeyFrame* keyframe = nullptr;

@@ -55,6 +55,10 @@ struct LoopClosingOptions {
 
 using SteadyTime = std::chrono::steady_clock::time_point;
 
+// Nice steps of the global-BA thread: its half-second solves yield the CPU to tracking (and local
+// mapping) on a machine with few cores.
+constexpr int kBackgroundNice = 10;
+
 // One closed loop, for logs and the run's statistics.
 struct LoopClosure {
   std::int64_t query_keyframe = -1;

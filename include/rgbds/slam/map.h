@@ -82,6 +82,12 @@ class Map {
 
   std::vector<KeyFrame*> KeyFrames() const;                  // good keyframes by id
   std::vector<std::shared_ptr<MapPoint>> MapPoints() const;  // good points by id
+  // Calls visit(point) for every good point in id order, without copying the list (the caller
+  // holds the write lock when visit changes them).
+  template <typename Visit>
+  void ForEachMapPoint(Visit visit) const {
+    for (const auto& [id, point] : points_) visit(point.get());
+  }
   std::size_t KeyFrameCount() const { return keyframes_.size(); }
   std::size_t MapPointCount() const { return points_.size(); }
   KeyFrame* FirstKeyFrame() const { return first_keyframe_; }

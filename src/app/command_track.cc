@@ -225,6 +225,7 @@ int RunTrack(const TrackArguments& arguments) {
       closer = std::make_unique<slam::LoopCloser>(loop_options, &map, &mapping);
       loop_thread = std::make_unique<slam::LoopClosingThread>(closer.get());
     }
+    const slam::StopMappingThreads stop_in_order(&mapping, &loop_thread);
     tracker = std::make_unique<slam::Tracker>(tracker_options, dataset->camera(), &map, &mapping,
                                               vocabulary);
     std::size_t done = 0;

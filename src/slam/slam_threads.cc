@@ -185,6 +185,19 @@ void LoopClosingThread::Run() {
   }
 }
 
+StopMappingThreads::~StopMappingThreads() {
+  try {
+    mapping_->Stop();
+  } catch (...) {  // already reported, or being reported, by the normal path
+  }
+  if (*loop_closing_ != nullptr) {
+    try {
+      (*loop_closing_)->Stop();
+    } catch (...) {
+    }
+  }
+}
+
 TrackingThread::TrackingThread(Tracker* tracker, FrameCallback on_frame, std::size_t capacity)
     : tracker_(tracker), on_frame_(std::move(on_frame)), capacity_(capacity) {
   RGBDS_CHECK(tracker_ != nullptr, "TrackingThread needs a tracker");

@@ -134,6 +134,7 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
   {
     const Map::ReadLock lock = map_->LockForReading();
     ReplaceFusedPointsInLastFrame();
+    if (state_ == TrackingState::kOk) RefreshLastFramePose();
     if (state_ == TrackingState::kOk) {
       const bool recently_relocalised = current_.id < last_relocalisation_frame_id_ + 2;
       const bool use_motion_model = velocity_ && !recently_relocalised;
@@ -262,12 +263,16 @@ void Tracker::ReplaceFusedPointsInLastFrame() {
   }
 }
 
-void Tracker::UpdateLastFrame() {
-  // The last frame follows its reference keyframe (local BA may have moved it).
+void Tracker::RefreshLastFramePose() {
+  // The last frame follows its reference keyframe (local BA or a loop correction may have moved
+  // it since).
   const TrajectoryRecord& record = trajectory_.back();
   if (record.reference != nullptr) {
     last_.T_cam_world = record.T_cam_reference * map_->KeyFramePose(record.reference);
   }
+}
+
+void Tracker::UpdateLastFrame() {
   // Temporary points from the last frame's close keypoints that have no map point: they are
   // matched by the motion model and help the pose, but never enter the map (ORB-SLAM's
   // "visual odometry" points for RGB-D).

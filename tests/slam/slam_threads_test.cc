@@ -324,7 +324,15 @@ TEST_F(ThreadedEndToEnd, TheLoopClosingThreadClosesTheLoopWhileTrackingGoesOn) {
   // loop_closer_test.cc): the LoopClosing thread pauses local mapping for the correction and runs
   // the global BA on its own thread while tracking goes on. (With threads the hook's turns race
   // with local BA write-backs, so the drift is less exact than in the sequential test.)
-  const std::vector<FrameData> frames = sequence_->Frames(0, sequence_->size());
+  // The loop, then its first 30 frames again (the path is periodic: frame 150 would be frame
+  // 0), so that the revisit lasts long enough for any keyframe timing of the threads.
+  std::vector<FrameData> frames = sequence_->Frames(0, sequence_->size());
+  const double period = frames[1].timestamp - frames[0].timestamp;
+  for (std::size_t i = 0; i < 30; ++i) {
+    FrameData frame = sequence_->Frame(i);
+    frame.timestamp = frames.back().timestamp + period;
+    frames.push_back(frame);
+  }
   TrackerOptions options = test_support::TestTrackerOptions(sequence_->settings());
   options.odometry_horizon_keyframes = 3;
   options.drift_degrees_per_keyframe = 0.3;
@@ -337,7 +345,9 @@ TEST_F(ThreadedEndToEnd, TheLoopClosingThreadClosesTheLoopWhileTrackingGoesOn) {
     EXPECT_EQ(result.stats[i].state, TrackingState::kOk) << "frame " << i;
   }
   ASSERT_TRUE(result.loops.has_value());
-  ASSERT_FALSE(result.loops->loops.empty()) << result.loops->queries << " queries";
+  ASSERT_FALSE(result.loops->loops.empty())
+      << result.loops->queries << " queries, " << result.loops->candidates << " candidates, "
+      << result.loops->rejected_geometry << " rejected by geometry";
   for (const LoopClosure& closure : result.loops->loops) {
     EXPECT_TRUE(closure.global_bundle_applied || closure.global_bundle_aborted);
     EXPECT_GE(closure.correction_end, closure.correction_start);

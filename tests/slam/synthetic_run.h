@@ -208,6 +208,7 @@ inline RunResult RunThreaded(const TrackerOptions& options, const PinholeCamera&
     closer = std::make_unique<LoopCloser>(loop->options, &map, &mapping);
     loop_thread = std::make_unique<LoopClosingThread>(closer.get());
   }
+  const StopMappingThreads stop_in_order(&mapping, &loop_thread);
   Tracker tracker(options, camera, &map, &mapping, loop != nullptr ? loop->vocabulary : nullptr);
   {
     TrackingThread tracking(&tracker, {});

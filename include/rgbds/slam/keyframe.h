@@ -69,8 +69,6 @@ class KeyFrame {
   std::int64_t fuse_target_for_keyframe = -1;
   std::int64_t local_ba_for_keyframe = -1;
   std::int64_t fixed_ba_for_keyframe = -1;
-  std::int64_t relocalisation_query = -1;
-  std::int64_t loop_correction_mark = -1;  // the loop closer's
 
   static constexpr int kCovisibilityMinWeight = 15;
 

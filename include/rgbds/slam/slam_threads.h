@@ -121,6 +121,24 @@ class LoopClosingThread {
   std::thread worker_;
 };
 
+// Stops the LocalMapping and LoopClosing threads in the only safe order, also when an exception
+// unwinds: local mapping first (it feeds loop closing), then loop closing (its global BA may ask
+// local mapping to pause, which returns at once once that has stopped). Declare it after both
+// threads and the loop closer, so that it runs before any of them is destroyed. Errors of the
+// workers are rethrown by the explicit Stop() calls of the normal path, not here.
+class StopMappingThreads {
+ public:
+  StopMappingThreads(LocalMappingThread* mapping, std::unique_ptr<LoopClosingThread>* loop_closing)
+      : mapping_(mapping), loop_closing_(loop_closing) {}
+  ~StopMappingThreads();
+  StopMappingThreads(const StopMappingThreads&) = delete;
+  StopMappingThreads& operator=(const StopMappingThreads&) = delete;
+
+ private:
+  LocalMappingThread* mapping_;
+  std::unique_ptr<LoopClosingThread>* loop_closing_;
+};
+
 // The Tracking thread: a Tracker fed through a bounded frame queue (AddFrame() blocks while
 // `capacity` frames wait), so reading and decoding the next frames overlaps tracking.
 class TrackingThread {

@@ -118,6 +118,9 @@ class Tracker {
   };
 
   bool Initialise(const FrameData& data, FrameTrackingStats* stats);
+  // The last frame's pose from its reference keyframe's current pose (under the read lock).
+  void RefreshLastFramePose();
+  // Temporary points from the last frame's close keypoints without a map point.
   void UpdateLastFrame();
   void ReplaceFusedPointsInLastFrame();
   // Descriptor matches against the reference keyframe, pose from RANSAC PnP (else, unless the

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <set>
 
 #include "rgbds/features/feature_matching.h"
@@ -165,41 +166,71 @@ int SearchLocalPoints(
   return matches;
 }
 
-int SearchByDescriptors(const KeyFrame& keyframe, float ratio, Frame* current) {
-  const FrameFeatures& current_features = *current->features;
-  const FrameFeatures& keyframe_features = *keyframe.features;
-  // For every keypoint of the frame, the best map point of the keyframe (one-to-one afterwards).
-  std::vector<int> best_distance(current_features.size(), 256);
-  std::vector<int> best_source(current_features.size(), -1);
-  for (std::size_t j = 0; j < keyframe.map_points.size(); ++j) {
-    const auto& point = keyframe.map_points[j];
-    if (point == nullptr || point->bad) continue;
-    const std::uint8_t* descriptor = Descriptor(keyframe_features, j);
+namespace {
+
+// The keyframe-to-frame matching of SearchByDescriptors and SearchByBow, which differ only in the
+// candidates offered: each keyframe point, offered with its candidate keypoints, keeps its best
+// free one (ratio test); each keypoint keeps the best point offered to it (one-to-one); Commit()
+// writes the matches into the frame and drops those of inconsistent orientation.
+class KeyFrameToFrameMatches {
+ public:
+  KeyFrameToFrameMatches(const KeyFrame& keyframe, float ratio, Frame* current)
+      : keyframe_(keyframe),
+        ratio_(ratio),
+        current_(current),
+        best_distance_(current->size(), 256),
+        best_source_(current->size(), -1) {}
+
+  template <typename Indices>
+  void Offer(std::size_t j, const Indices& candidates) {
+    const auto& point = keyframe_.map_points[j];
+    if (point == nullptr || point->bad) return;
+    const std::uint8_t* descriptor = Descriptor(*keyframe_.features, j);
     BestTwoMatches best;
-    for (std::size_t i = 0; i < current_features.size(); ++i) {
-      if (!IsFree(*current, i)) continue;
-      best.Add(HammingDistance(descriptor, Descriptor(current_features, i)), static_cast<int>(i),
+    for (const auto i : candidates) {
+      if (!IsFree(*current_, i)) continue;
+      best.Add(HammingDistance(descriptor, Descriptor(*current_->features, i)), static_cast<int>(i),
                0);
     }
-    if (!best.Accept(kHammingThresholdLow, ratio)) continue;
+    if (!best.Accept(kHammingThresholdLow, ratio_)) return;
     const auto target = static_cast<std::size_t>(best.best_index);
-    if (best.best_distance < best_distance[target]) {
-      best_distance[target] = best.best_distance;
-      best_source[target] = static_cast<int>(j);
+    if (best.best_distance < best_distance_[target]) {
+      best_distance_[target] = best.best_distance;
+      best_source_[target] = static_cast<int>(j);
     }
   }
-  RotationHistogram histogram;
-  int matches = 0;
-  for (std::size_t i = 0; i < current_features.size(); ++i) {
-    if (best_source[i] < 0) continue;
-    const auto j = static_cast<std::size_t>(best_source[i]);
-    current->map_points[i] = keyframe.map_points[j];
-    ++matches;
-    histogram.Add(keyframe_features.keypoints[j].angle, current_features.keypoints[i].angle,
-                  static_cast<int>(i));
+
+  int Commit() {
+    RotationHistogram histogram;
+    int matches = 0;
+    for (std::size_t i = 0; i < best_source_.size(); ++i) {
+      if (best_source_[i] < 0) continue;
+      const auto j = static_cast<std::size_t>(best_source_[i]);
+      current_->map_points[i] = keyframe_.map_points[j];
+      ++matches;
+      histogram.Add(keyframe_.features->keypoints[j].angle, current_->features->keypoints[i].angle,
+                    static_cast<int>(i));
+    }
+    RemoveInconsistentRotations(histogram, current_, &matches);
+    return matches;
   }
-  RemoveInconsistentRotations(histogram, current, &matches);
-  return matches;
+
+ private:
+  const KeyFrame& keyframe_;
+  float ratio_;
+  Frame* current_;
+  std::vector<int> best_distance_;
+  std::vector<int> best_source_;
+};
+
+}  // namespace
+
+int SearchByDescriptors(const KeyFrame& keyframe, float ratio, Frame* current) {
+  std::vector<std::size_t> every_keypoint(current->size());
+  std::iota(every_keypoint.begin(), every_keypoint.end(), std::size_t{0});
+  KeyFrameToFrameMatches matches(keyframe, ratio, current);
+  for (std::size_t j = 0; j < keyframe.map_points.size(); ++j) matches.Offer(j, every_keypoint);
+  return matches.Commit();
 }
 
 namespace {
@@ -233,41 +264,12 @@ bool HasGoodPoint(const KeyFrame& keyframe, std::size_t index) {
 
 int SearchByBow(const KeyFrame& keyframe, const features::BagOfWords& frame_bow, float ratio,
                 Frame* current) {
-  const FrameFeatures& current_features = *current->features;
-  const FrameFeatures& keyframe_features = *keyframe.features;
-  std::vector<int> best_distance(current_features.size(), 256);
-  std::vector<int> best_source(current_features.size(), -1);
+  KeyFrameToFrameMatches matches(keyframe, ratio, current);
   ForCommonNodes(keyframe.bow->nodes, frame_bow.nodes,
                  [&](const auto& in_keyframe, const auto& in_frame) {
-                   for (const std::uint32_t j : in_keyframe) {
-                     if (!HasGoodPoint(keyframe, j)) continue;
-                     const std::uint8_t* descriptor = Descriptor(keyframe_features, j);
-                     BestTwoMatches best;
-                     for (const std::uint32_t i : in_frame) {
-                       if (!IsFree(*current, i)) continue;
-                       best.Add(HammingDistance(descriptor, Descriptor(current_features, i)),
-                                static_cast<int>(i), 0);
-                     }
-                     if (!best.Accept(kHammingThresholdLow, ratio)) continue;
-                     const auto target = static_cast<std::size_t>(best.best_index);
-                     if (best.best_distance < best_distance[target]) {
-                       best_distance[target] = best.best_distance;
-                       best_source[target] = static_cast<int>(j);
-                     }
-                   }
+                   for (const std::uint32_t j : in_keyframe) matches.Offer(j, in_frame);
                  });
-  RotationHistogram histogram;
-  int matches = 0;
-  for (std::size_t i = 0; i < current_features.size(); ++i) {
-    if (best_source[i] < 0) continue;
-    const auto j = static_cast<std::size_t>(best_source[i]);
-    current->map_points[i] = keyframe.map_points[j];
-    ++matches;
-    histogram.Add(keyframe_features.keypoints[j].angle, current_features.keypoints[i].angle,
-                  static_cast<int>(i));
-  }
-  RemoveInconsistentRotations(histogram, current, &matches);
-  return matches;
+  return matches.Commit();
 }
 
 int SearchByBow(const KeyFrame& a, const KeyFrame& b, float ratio,

@@ -2,7 +2,23 @@
 # Installs the Debian 12 packages RGBDS-SLAM builds against. Idempotent: apt-get skips what is
 # already installed, and the package index is refreshed only when it is missing or a day old.
 # Used by the README's commands, by .ci/run and by docker/Dockerfile, so they cannot drift apart.
+#
+#   bash tools/install_deps.sh [--browser]
+#
+# --browser also installs Chromium, which the headless-browser test of report.html needs
+# (ctest -L browser; it is skipped without /usr/bin/chromium).
 set -euo pipefail
+
+browser=0
+for argument in "$@"; do
+  case "$argument" in
+    --browser) browser=1 ;;
+    *)
+      echo "install_deps.sh: unknown option '$argument' (expected --browser)" >&2
+      exit 2
+      ;;
+  esac
+done
 
 packages=(
   build-essential cmake ccache pkg-config git
@@ -18,6 +34,7 @@ packages=(
   libbenchmark-dev
   libopenimageio-dev openimageio-tools
 )
+if [ "$browser" -eq 1 ]; then packages+=(chromium); fi
 
 if [ "$(id -u)" -eq 0 ]; then
   sudo_cmd=()

@@ -4,7 +4,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_BUILD_DIR:-$root/build}
 
-bash "$root/tools/install_deps.sh"
+bash "$root/tools/install_deps.sh" --browser
 bash "$root/tools/build.sh" "$@"
 ctest --test-dir "$build_dir" --output-on-failure -j "${RGBDS_JOBS:-$(nproc)}"
 # The threaded SLAM tests under ThreadSanitizer (own build dir; RGBDS_SKIP_TSAN=1 skips them).

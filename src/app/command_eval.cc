@@ -8,7 +8,9 @@ namespace rgbds::app {
 
 Action RegisterEvalCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
-      "eval", "Evaluate a run folder against the dataset's ground truth (writes metrics.json)");
+      "eval",
+      "Evaluate a run folder against the dataset's ground truth (writes metrics.json and "
+      "report.html)");
   auto run_dir = std::make_shared<std::string>();
   auto arguments = std::make_shared<DatasetArguments>();
   auto evaluation = std::make_shared<EvaluationArguments>();

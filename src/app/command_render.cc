@@ -9,10 +9,12 @@
 #include "commands.h"
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
+#include "rgbds/gaussian/gaussian_map_io.h"
 #include "rgbds/gaussian/gaussian_ply.h"
 #include "rgbds/gaussian/rasterizer.h"
 #include "rgbds/gaussian/render_images.h"
 #include "rgbds/io/trajectory_io.h"
+#include "rgbds/slam/map_folder.h"
 
 namespace rgbds::app {
 namespace {
@@ -27,15 +29,32 @@ struct RenderArguments {
   int threads = 0;
 };
 
-// --map is a PLY file or a folder holding gaussians.ply (a run folder's map/).
-std::filesystem::path ResolveMapFile(const std::filesystem::path& map) {
-  if (!std::filesystem::is_directory(map)) return map;
-  const std::filesystem::path file = map / "gaussians.ply";
-  RGBDS_CHECK(std::filesystem::exists(file),
-              "map folder {} holds no gaussians.ply (expected a 3DGS PLY file or a folder with "
-              "one)",
+// --map is a 3DGS PLY file, a map database folder (a run's map/: its gaussians.bin, after the
+// folder's checksums are verified), or a run folder (its gaussians.ply, else its map/).
+GaussianModel ReadMap(const std::filesystem::path& map, std::string* source) {
+  auto from_database = [source](const std::filesystem::path& folder) {
+    const slam::MapManifest manifest = slam::ReadMapFolder(folder);
+    RGBDS_CHECK(manifest.Find(kGaussianMapFile) != nullptr,
+                "map folder {} holds no Gaussian map ({}), expected a map saved by `run` with "
+                "Gaussian mapping",
+                folder.string(), kGaussianMapFile);
+    *source = (folder / kGaussianMapFile).string();
+    return ReadGaussianMapModel(folder / kGaussianMapFile);
+  };
+  if (!std::filesystem::is_directory(map)) {
+    *source = map.string();
+    return ReadGaussianPly(map);
+  }
+  if (std::filesystem::exists(map / "manifest.json")) return from_database(map);
+  if (std::filesystem::exists(map / "gaussians.ply")) {
+    *source = (map / "gaussians.ply").string();
+    return ReadGaussianPly(map / "gaussians.ply");
+  }
+  RGBDS_CHECK(std::filesystem::exists(map / "map" / "manifest.json"),
+              "map folder {} holds no gaussians.ply, manifest.json or map/ (expected a 3DGS PLY "
+              "file, a map database folder or a run folder)",
               map.string());
-  return file;
+  return from_database(map / "map");
 }
 
 PinholeCamera RenderCamera(const Settings& settings, int pyramid_level) {
@@ -56,8 +75,8 @@ int RunRender(const RenderArguments& arguments) {
   const Trajectory trajectory = ReadTumTrajectory(arguments.poses_path);
   RGBDS_CHECK(!trajectory.empty(), "trajectory {} holds no poses, expected at least one",
               arguments.poses_path);
-  const std::filesystem::path map_file = ResolveMapFile(arguments.map_path);
-  const GaussianModel model = ReadGaussianPly(map_file);
+  std::string map_file;
+  const GaussianModel model = ReadMap(arguments.map_path, &map_file);
 
   const std::filesystem::path out_dir = arguments.out_dir;
   std::error_code error;
@@ -82,7 +101,7 @@ int RunRender(const RenderArguments& arguments) {
   }
   fmt::print("render: wrote {} frame{} of {}x{} ({} Gaussians from {}) to {}\n", rendered,
              rendered == 1 ? "" : "s", view.camera.width(), view.camera.height(), model.size(),
-             map_file.string(), out_dir.string());
+             map_file, out_dir.string());
   return 0;
 }
 
@@ -96,7 +115,9 @@ Action RegisterRenderCommand(CLI::App& app) {
       "index. Depth is the alpha-normalised expected depth where the accumulated alpha exceeds "
       "0.5, else 0");
   auto arguments = std::make_shared<RenderArguments>();
-  command->add_option("--map", arguments->map_path, "3DGS PLY map, or a folder with gaussians.ply")
+  command
+      ->add_option("--map", arguments->map_path,
+                   "3DGS PLY map, a map database folder (a run's map/) or a run folder")
       ->required();
   command
       ->add_option("--poses", arguments->poses_path,

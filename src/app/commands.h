@@ -15,6 +15,9 @@
 #include "rgbds/eval/run_evaluation.h"
 #include "rgbds/eval/run_folder.h"
 #include "rgbds/io/dataset.h"
+#include "rgbds/slam/loop_closer.h"
+#include "rgbds/slam/map_point.h"
+#include "rgbds/slam/tracker.h"
 
 namespace rgbds::app {
 
@@ -29,6 +32,8 @@ Action RegisterInfoCommand(CLI::App& app);
 Action RegisterRenderCommand(CLI::App& app);
 Action RegisterMapCommand(CLI::App& app);
 Action RegisterTrackCommand(CLI::App& app);
+Action RegisterRunCommand(CLI::App& app);
+Action RegisterTableCommand(CLI::App& app);
 // `vocab train` / `vocab info`: one action that runs whichever of the two was chosen.
 Action RegisterVocabCommand(CLI::App& app);
 
@@ -72,9 +77,23 @@ std::optional<double> PeakResidentMegabytes();
 // rgbds::Error when the path is a file or cannot be created.
 std::filesystem::path PrepareOutputFolder(const std::filesystem::path& out_dir);
 
-// Evaluates a run folder against the dataset, writes RUN/metrics.json and prints the summary
-// table on stdout; returns the metrics.
+// Evaluates a run folder against the dataset, adds the members of `extra` (an object, e.g. the
+// run's status) to the metrics, writes RUN/metrics.json, prints the summary table on stdout and
+// writes RUN/report.html; returns the metrics.
 nlohmann::json EvaluateAndPrint(const RunFolder& run, const Dataset& dataset,
-                                const RunEvaluationOptions& options);
+                                const RunEvaluationOptions& options,
+                                const nlohmann::json& extra = nlohmann::json::object());
+
+// tracking_stats.csv: one line per tracked frame (state, features, matches, times).
+void WriteFrameStatistics(const std::filesystem::path& path,
+                          const std::vector<slam::FrameTrackingStats>& frames);
+// The sparse map as a binary PLY point cloud (x y z and the number of observing keyframes).
+void WritePointCloud(const std::filesystem::path& path,
+                     const std::vector<std::shared_ptr<slam::MapPoint>>& points);
+// The loop-closing section of timing.json: queries, candidates and per loop the correction,
+// its lock and solve times and the tracking times of the frames that ran meanwhile.
+nlohmann::json LoopReport(const slam::LoopClosingStats& stats,
+                          const std::vector<slam::FrameTrackingStats>& frames,
+                          double median_frame_ms);
 
 }  // namespace rgbds::app

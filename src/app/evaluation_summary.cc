@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "rgbds/eval/html_report.h"
 
 namespace rgbds::app {
 namespace {
@@ -119,12 +120,19 @@ RunEvaluationOptions EvaluationArguments::Options(const std::optional<Settings>&
 }
 
 nlohmann::json EvaluateAndPrint(const RunFolder& run, const Dataset& dataset,
-                                const RunEvaluationOptions& options) {
-  const RunEvaluation evaluation = EvaluateRun(run, dataset, options);
+                                const RunEvaluationOptions& options, const nlohmann::json& extra) {
+  RunEvaluation evaluation = EvaluateRun(run, dataset, options);
+  if (extra.is_object()) evaluation.metrics.update(extra);
   const std::filesystem::path metrics_path = run.root() / "metrics.json";
   WriteMetricsJson(metrics_path, evaluation.metrics);
   PrintSummary(evaluation.metrics);
   fmt::print("wrote {}\n", metrics_path.string());
+  HtmlReportOptions report;
+  report.png_depth_factor = options.png_depth_factor;
+  report.trajectory = options.trajectory;
+  const std::filesystem::path report_path = run.root() / "report.html";
+  WriteHtmlReport(run, dataset, evaluation.metrics, report, report_path);
+  fmt::print("wrote {}\n", report_path.string());
   return evaluation.metrics;
 }
 

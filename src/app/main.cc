@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
        {rgbds::app::RegisterSynthCommand, rgbds::app::RegisterEvalCommand,
         rgbds::app::RegisterInfoCommand, rgbds::app::RegisterRenderCommand,
         rgbds::app::RegisterMapCommand, rgbds::app::RegisterTrackCommand,
+        rgbds::app::RegisterRunCommand, rgbds::app::RegisterTableCommand,
         rgbds::app::RegisterVocabCommand}) {
     rgbds::app::Action action = register_command(app);
     actions[app.get_subcommands({}).back()] = std::move(action);

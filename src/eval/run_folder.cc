@@ -1,5 +1,6 @@
 #include "rgbds/eval/run_folder.h"
 
+#include <cmath>
 #include <fstream>
 
 #include <fmt/format.h>
@@ -19,6 +20,42 @@ std::optional<double> OptionalNumber(const nlohmann::json& json, const char* key
   RGBDS_CHECK(json[key].is_number(), "{}: '{}' is {}, expected a number", path.string(), key,
               json[key].dump());
   return json[key].get<double>();
+}
+
+std::vector<MappingTimelineSample> ReadMappingTimeline(const nlohmann::json& values,
+                                                       const std::filesystem::path& path) {
+  RGBDS_CHECK(values.is_array(),
+              "{}: 'mapping_timeline' is {}, expected an array of {{\"seconds\", \"frames\", "
+              "\"keyframes\", \"gaussians\", \"iterations\"}} objects",
+              path.string(), values.dump().substr(0, 40));
+  std::vector<MappingTimelineSample> timeline;
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    const nlohmann::json& entry = values[k];
+    RGBDS_CHECK(entry.is_object(), "{}: 'mapping_timeline' entry {} is {}, expected an object",
+                path.string(), k, entry.dump().substr(0, 40));
+    const auto field = [&](const char* key) {
+      RGBDS_CHECK(entry.contains(key), "{}: 'mapping_timeline' entry {} has no '{}'", path.string(),
+                  k, key);
+      const nlohmann::json& value = entry[key];
+      RGBDS_CHECK(
+          value.is_number() && std::isfinite(value.get<double>()) && value.get<double>() >= 0.0,
+          "{}: 'mapping_timeline' entry {}: '{}' is {}, expected a non-negative number",
+          path.string(), k, key, value.dump().substr(0, 40));
+      return value.get<double>();
+    };
+    MappingTimelineSample sample;
+    sample.seconds = field("seconds");
+    sample.frames = field("frames");
+    sample.keyframes = field("keyframes");
+    sample.gaussians = field("gaussians");
+    sample.iterations = field("iterations");
+    RGBDS_CHECK(timeline.empty() || sample.seconds >= timeline.back().seconds,
+                "{}: 'mapping_timeline' entry {} is at {} s, before entry {} at {} s, expected "
+                "the samples in time order",
+                path.string(), k, sample.seconds, k - 1, timeline.back().seconds);
+    timeline.push_back(sample);
+  }
+  return timeline;
 }
 
 RunTiming ReadTiming(const std::filesystem::path& path) {
@@ -49,6 +86,9 @@ RunTiming ReadTiming(const std::filesystem::path& path) {
   timing.frames = OptionalNumber(json, "frames", path);
   timing.wall_seconds = OptionalNumber(json, "wall_seconds", path);
   timing.peak_memory_mb = OptionalNumber(json, "peak_memory_mb", path);
+  if (json.contains("mapping_timeline") && !json["mapping_timeline"].is_null()) {
+    timing.mapping_timeline = ReadMappingTimeline(json["mapping_timeline"], path);
+  }
   return timing;
 }
 

@@ -26,8 +26,9 @@ constexpr std::size_t kHeaderBytes = sizeof(kMagic) + 4 * 4;
 constexpr std::size_t kNodeBytes = 4 + 4 + 8 + 32;
 constexpr std::size_t kChecksumBytes = 8;
 
-std::uint64_t Fnv1a64(const std::uint8_t* data, std::size_t size) {
-  std::uint64_t hash = 14695981039346656037ull;
+// `hash`: the running value when the bytes continue earlier ones.
+std::uint64_t Fnv1a64(const std::uint8_t* data, std::size_t size,
+                      std::uint64_t hash = 14695981039346656037ull) {
   for (std::size_t i = 0; i < size; ++i) {
     hash ^= data[i];
     hash *= 1099511628211ull;
@@ -109,6 +110,28 @@ std::vector<std::uint8_t> Vocabulary::ToBinary() const {
   }
   AppendU64(Fnv1a64(out.data(), out.size()), &out);
   return out;
+}
+
+std::uint64_t Vocabulary::Fingerprint() const {
+  if (empty()) return 0;
+  // The bytes ToBinary writes between the version and the checksum, hashed without building them.
+  std::vector<std::uint8_t> record;
+  record.reserve(kNodeBytes);
+  AppendU32(static_cast<std::uint32_t>(branching_), &record);
+  AppendU32(static_cast<std::uint32_t>(depth_), &record);
+  AppendU32(static_cast<std::uint32_t>(nodes_.size()), &record);
+  std::uint64_t hash = Fnv1a64(record.data(), record.size());
+  for (const Node& node : nodes_) {
+    record.clear();
+    AppendU32(node.parent, &record);
+    AppendU32(static_cast<std::uint32_t>(node.word), &record);
+    std::uint64_t weight_bits = 0;
+    std::memcpy(&weight_bits, &node.weight, sizeof(weight_bits));
+    AppendU64(weight_bits, &record);
+    record.insert(record.end(), node.descriptor.begin(), node.descriptor.end());
+    hash = Fnv1a64(record.data(), record.size(), hash);
+  }
+  return hash;
 }
 
 void Vocabulary::Save(const std::filesystem::path& path) const {

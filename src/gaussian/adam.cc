@@ -230,4 +230,22 @@ const std::vector<float>& AdamOptimizer::second_moment(AdamGroup group, int arra
   return SlotOf(group, array).second;
 }
 
+void AdamOptimizer::Restore(long long step, const std::array<std::vector<float>, 8>& first,
+                            const std::array<std::vector<float>, 8>& second) {
+  RGBDS_CHECK(step >= 0, "Adam restore: step {} is negative, expected a completed-step count",
+              step);
+  for (int k = 0; k < kSlotCount; ++k) {
+    const std::size_t expected = size_ * slots_[k].stride;
+    RGBDS_CHECK(first[k].size() == expected && second[k].size() == expected,
+                "Adam restore: moments of array {} hold {} and {} floats, expected {} ({} "
+                "Gaussians x {})",
+                k, first[k].size(), second[k].size(), expected, size_, slots_[k].stride);
+  }
+  step_ = step;
+  for (int k = 0; k < kSlotCount; ++k) {
+    slots_[k].first = first[k];
+    slots_[k].second = second[k];
+  }
+}
+
 }  // namespace rgbds

@@ -2,7 +2,10 @@
 
 #include <utility>
 
+#include <spdlog/spdlog.h>
+
 #include "rgbds/core/error.h"
+#include "rgbds/core/thread_priority.h"
 
 namespace rgbds {
 
@@ -17,6 +20,8 @@ GaussianMappingThread::GaussianMappingThread(std::unique_ptr<GaussianMapper> map
               "GaussianMappingThreadOptions.iterations_per_keyframe is {}, expected a "
               "non-negative count",
               options_.iterations_per_keyframe);
+  RGBDS_CHECK(options_.nice >= 0 && options_.nice <= 19,
+              "GaussianMappingThreadOptions.nice is {}, expected 0 to 19", options_.nice);
   stats_ = mapper_->stats();
   worker_ = std::thread([this] { Run(); });
 }
@@ -160,6 +165,9 @@ bool GaussianMappingThread::Apply(const Message& message) {
 
 void GaussianMappingThread::Run() {
   enum class Work { kMessage, kIdleIteration, kFinal };
+  if (options_.nice > 0 && !LowerCurrentThreadPriority(options_.nice)) {
+    spdlog::debug("GaussianMapping: could not lower the thread priority by {}", options_.nice);
+  }
   try {
     while (true) {
       Message message;

@@ -317,6 +317,42 @@ void Map::Clear(const WriteLock& lock) {
   ++version_;
 }
 
+void Map::RestoreKeyFrame(std::shared_ptr<KeyFrame> keyframe, const WriteLock& lock) {
+  CheckLock(lock);
+  const std::int64_t id = keyframe->id;
+  bool known = keyframes_.count(id) != 0;
+  for (const auto& culled : culled_keyframes_) {
+    // Keyframes of a map that Clear() abandoned (no parent) belong to no map: their ids recur.
+    known = known || (culled->id == id && culled->parent != nullptr);
+  }
+  RGBDS_CHECK(!known, "restoring keyframe {}: the map already has a keyframe with that id", id);
+  if (keyframe->bad) {
+    culled_keyframes_.push_back(std::move(keyframe));
+  } else {
+    database_.Add(keyframe.get());
+    keyframes_.emplace(id, std::move(keyframe));
+  }
+  ++version_;
+}
+
+void Map::RestoreMapPoint(std::shared_ptr<MapPoint> point, const WriteLock& lock) {
+  CheckLock(lock);
+  RGBDS_CHECK(!point->bad, "restoring map point {}: it is flagged bad", point->id);
+  RGBDS_CHECK(points_.count(point->id) == 0,
+              "restoring map point {}: the map already has a point with that id", point->id);
+  points_.emplace(point->id, std::move(point));
+  ++version_;
+}
+
+void Map::RestoreRootAndIds(KeyFrame* first_keyframe, std::int64_t next_keyframe_id,
+                            std::int64_t next_point_id, const WriteLock& lock) {
+  CheckLock(lock);
+  first_keyframe_ = first_keyframe;
+  if (next_keyframe_id > next_keyframe_id_) next_keyframe_id_ = next_keyframe_id;
+  next_point_id_ = std::max(next_point_id_, next_point_id);
+  ++version_;
+}
+
 std::vector<KeyFrame*> Map::CulledKeyFrames() const {
   std::vector<KeyFrame*> result;
   for (const auto& keyframe : culled_keyframes_) {

@@ -90,6 +90,18 @@ Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map
   camera.Check("tracker camera");
   calibration_ =
       FrameCalibration::Make(camera, options_.baseline, options_.th_depth_baselines, extractor_);
+  // A map to continue (a loaded map database): the first frames relocalise in it, and it is
+  // never discarded for a new one.
+  const Map::ReadLock lock = map_->LockForReading();
+  const std::vector<KeyFrame*> keyframes = map_->KeyFrames();
+  if (!keyframes.empty()) {
+    state_ = TrackingState::kLost;
+    continues_map_ = true;
+    for (const KeyFrame* keyframe : keyframes) {
+      next_frame_id_ = std::max(next_frame_id_, keyframe->frame_id + 1);
+    }
+    last_keyframe_frame_id_ = next_frame_id_;
+  }
 }
 
 FrameTrackingStats Tracker::Track(const FrameData& data) {
@@ -152,8 +164,8 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
       record.reference = reference_keyframe_;
       record.T_cam_reference =
           *current_.T_cam_world * map_->KeyFramePose(reference_keyframe_).inverse();
-      const TrajectoryRecord& previous = trajectory_.back();
-      if (previous.reference != nullptr) {
+      if (!trajectory_.empty() && trajectory_.back().reference != nullptr) {
+        const TrajectoryRecord& previous = trajectory_.back();
         velocity = *current_.T_cam_world *
                    (previous.T_cam_reference * map_->KeyFramePose(previous.reference)).inverse();
       }
@@ -187,7 +199,7 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
       const Map::ReadLock lock = map_->LockForReading();
       keyframes = map_->KeyFrameCount();
     }
-    if (static_cast<int>(keyframes) <= options_.reset_when_lost_with_keyframes) {
+    if (!continues_map_ && static_cast<int>(keyframes) <= options_.reset_when_lost_with_keyframes) {
       StartNewMap();
       stats.new_map = true;
     }

@@ -4,3 +4,9 @@ add_test(NAME cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:rgbds_slam>
                  ${CMAKE_CURRENT_BINARY_DIR}/cli_test_work)
 set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 300)
+
+# The full system (the four threads over one map database) on the synthetic loop.
+rgbds_test(rgbds_system_tests
+  SOURCES system_test.cc map_store_test.cc
+  DEPS rgbds_system rgbds_synth rgbds_eval rgbds_io)
+target_include_directories(rgbds_system_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/slam)

@@ -19,3 +19,7 @@ rgbds_test(rgbds_gaussian_mapping_thread_tests
 rgbds_test(rgbds_gaussian_mapper_tests
   SOURCES gaussian_mapper_test.cc
   DEPS rgbds_gaussian rgbds_synth rgbds_eval)
+# Saving and restoring the Gaussian map (gaussians.bin of the map database).
+rgbds_test(rgbds_gaussian_map_io_tests
+  SOURCES gaussian_map_io_test.cc
+  DEPS rgbds_gaussian)

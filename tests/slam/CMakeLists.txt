@@ -1,10 +1,11 @@
 add_subdirectory(optim)
 
-# The map database, geometry, local mapper and the sequential tracker end to end (the tracker
-# tests render a short synthetic sequence).
+# The map database (and its saved form), geometry, local mapper and the sequential tracker end to
+# end (the tracker tests render a short synthetic sequence).
 rgbds_test(rgbds_slam_tests
   SOURCES geometry_test.cc map_test.cc local_mapper_test.cc tracker_test.cc loop_closer_test.cc
-  DEPS rgbds_slam_core rgbds_synth rgbds_eval rgbds_io)
+    map_folder_test.cc map_database_test.cc
+  DEPS rgbds_slam_core rgbds_synth rgbds_eval rgbds_io nlohmann_json::nlohmann_json)
 # The Tracking and LocalMapping threads, unit and end to end: their own executable, so that
 # tools/tsan.sh builds and runs only these under ThreadSanitizer.
 rgbds_test(rgbds_slam_thread_tests

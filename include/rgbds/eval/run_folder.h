@@ -12,19 +12,34 @@
 
 namespace rgbds {
 
+// One sample of the mapper's progress, as `rgbds_slam run` records it about once a second.
+struct MappingTimelineSample {
+  double seconds = 0.0;     // since the start of the run
+  double frames = 0.0;      // sequence frames tracked so far
+  double keyframes = 0.0;   // keyframes the mapper has received so far
+  double gaussians = 0.0;   // Gaussians in the map
+  double iterations = 0.0;  // mapping optimiser steps so far, in total
+};
+
 // Timing a run recorded in RUN/timing.json; every field is optional in the file.
 //
 //   {"tracking_ms": [per-frame tracking time, ms], "mapping_iterations": N,
 //    "mapping_seconds": S, "keyframes_mapped": K, "frames": F, "wall_seconds": W,
-//    "peak_memory_mb": M}
+//    "peak_memory_mb": M,
+//    "mapping_timeline": [{"seconds": t, "frames": F, "keyframes": K, "gaussians": G,
+//                          "iterations": I}, ...]}
+//
+// Every mapping_timeline sample needs all five fields (finite, >= 0) and the samples are in time
+// order (non-decreasing seconds).
 struct RunTiming {
-  std::vector<double> tracking_ms;           // one entry per tracked frame
-  std::optional<double> mapping_iterations;  // Gaussian-mapping optimiser steps in total
-  std::optional<double> mapping_seconds;     // wall time the mapper spent
-  std::optional<double> keyframes_mapped;    // keyframes the mapper received
-  std::optional<double> frames;              // sequence frames processed
-  std::optional<double> wall_seconds;        // the whole run
-  std::optional<double> peak_memory_mb;      // peak resident memory
+  std::vector<double> tracking_ms;                      // one entry per tracked frame
+  std::optional<double> mapping_iterations;             // Gaussian-mapping optimiser steps in total
+  std::optional<double> mapping_seconds;                // wall time the mapper spent
+  std::optional<double> keyframes_mapped;               // keyframes the mapper received
+  std::optional<double> frames;                         // sequence frames processed
+  std::optional<double> wall_seconds;                   // the whole run
+  std::optional<double> peak_memory_mb;                 // peak resident memory
+  std::vector<MappingTimelineSample> mapping_timeline;  // in time order; empty when absent
 };
 
 // The files of a run folder (ARCHITECTURE.md) that evaluation reads:

@@ -91,6 +91,12 @@ class Vocabulary {
   std::size_t NodeCount() const { return nodes_.size(); }
   // The IDF weight of a word; throws rgbds::Error for an id >= WordCount().
   double WordWeight(std::uint32_t word) const;
+  // Identifies the vocabulary's contents (saved maps record it, so that loading one with another
+  // vocabulary is noticed): FNV-1a 64 of the binary format's bytes after its magic and version
+  // and before its checksum (branching, depth, node count, every node), so it does not change
+  // with the file's format version. 0 for an empty vocabulary. Computed on each call, in time
+  // linear in the node count.
+  std::uint64_t Fingerprint() const;
 
   // The word of one descriptor (kOrbDescriptorBytes bytes), descending from the root to the
   // closest child (Hamming distance; the first one on ties) at each level. Throws rgbds::Error

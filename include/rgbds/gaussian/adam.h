@@ -82,6 +82,12 @@ class AdamOptimizer {
   // Zeroes the moments of one group (e.g. after an opacity reset, as 3DGS does).
   void ZeroMoments(AdamGroup group);
 
+  // Reinstalls a saved state (a checkpoint): the completed steps and the moments of every array
+  // in slot order (x, y, z, log_radius, opacity_logit, sh_dc, sh_rest, semantic), each of
+  // size() * its stride floats. Throws rgbds::Error for a size mismatch or a negative step.
+  void Restore(long long step, const std::array<std::vector<float>, 8>& first,
+               const std::array<std::vector<float>, 8>& second);
+
   // Moments of one array (tests and checkpoints): array 0..2 = x, y, z for kPosition, else 0.
   const std::vector<float>& first_moment(AdamGroup group, int array = 0) const;
   const std::vector<float>& second_moment(AdamGroup group, int array = 0) const;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <random>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -109,6 +110,36 @@ struct GaussianMapperStats {
   std::size_t keyframe_image_bytes = 0;  // memory of the keyframes' pyramids
 };
 
+// A keyframe of the mapper without its images: what a saved map keeps of it (gaussian_map_io.h).
+struct GaussianKeyframeState {
+  std::uint32_t id = 0;
+  Pose T_world_cam = Pose::Identity();
+  long long uses = 0;        // training iterations it was picked for
+  long long last_used = -1;  // iteration of its last use (-1: never)
+  long long added_at = 0;    // the iteration count when it was added
+};
+
+// What continued training needs besides the model and the keyframes, so that it goes on as it
+// would have without the save (gaussian_map_io.h).
+struct GaussianTrainingState {
+  long long iterations = 0;  // training iterations so far
+  // Densification statistics, one row per Gaussian (see DensifyOptions).
+  std::vector<float> gradient_sum;
+  std::vector<std::uint32_t> visible_count;
+  std::vector<long long> last_visible;
+  std::string random_state;  // the keyframe and split sampler (std::mt19937_64's operator<<)
+  std::size_t seeded = 0;    // the totals of GaussianMapperStats
+  std::size_t cloned = 0;
+  std::size_t split = 0;
+  std::size_t pruned = 0;
+  // The optimiser: completed steps and the moments of its arrays in AdamOptimizer's slot order
+  // (position x, y, z, log_radius, opacity_logit, sh_dc, sh_rest, semantic). Saved with the map;
+  // RestoreModel does not install them yet (see there).
+  long long optimizer_step = 0;
+  std::array<std::vector<float>, 8> first_moment;
+  std::array<std::vector<float>, 8> second_moment;
+};
+
 // GaussianMapping's algorithm, with no thread inside (see GaussianMappingThread for the thread):
 // keyframes with their image pyramids and poses, the Gaussian model, its optimiser and the
 // rasterizer. Every Gaussian is anchored to the keyframe that seeded it; moving a keyframe moves
@@ -156,6 +187,29 @@ class GaussianMapper {
 
   const GaussianModel& model() const { return model_; }
   GaussianMapperStats stats() const;
+
+  // --- Saving and restoring (gaussian_map_io.h) ---
+
+  // The keyframes in the order they were added.
+  std::vector<GaussianKeyframeState> KeyframeStates() const;
+  // A copy of the training state (the densification statistics and the optimiser's moments:
+  // about 18 floats per Gaussian at SH degree 0).
+  GaussianTrainingState TrainingState() const;
+  // Adds a saved keyframe: builds its pyramids from `images` (reloaded by the caller) but, unlike
+  // AddKeyframe, seeds nothing, since the restored model already covers it. Throws rgbds::Error
+  // as AddKeyframe does (duplicate id, images of the wrong size or type, a pose that is not a
+  // finite rigid transform).
+  void RestoreKeyframe(const GaussianKeyframeState& keyframe, const ImagePyramidInput& images);
+  // Replaces the model with `model` (its parameters and anchors; the mapper keeps its own
+  // capacity) and, with `state`, the iteration count, densification statistics, sampler and
+  // totals, so that keyframe sampling, the coarse-to-fine schedule, densification and pruning go
+  // on as before the save, and the optimiser's step and moments, so that training continues
+  // exactly as it would have without the save. Without `state` the optimiser and the training
+  // statistics restart (densification waits for fresh gradients). Throws rgbds::Error for a
+  // model of another SH degree than options().sh_degree, more Gaussians than
+  // options().densify.max_gaussians, arrays of inconsistent sizes, or a state whose rows do not
+  // match the model or whose sampler state does not parse.
+  void RestoreModel(const GaussianModel& model, const GaussianTrainingState* state = nullptr);
 
  private:
   struct Keyframe {

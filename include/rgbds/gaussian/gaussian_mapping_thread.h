@@ -25,6 +25,9 @@ struct GaussianMappingThreadOptions {
   // When the queue is empty and the keyframe's budget is spent, keep training (the full system:
   // mapping uses idle time) instead of waiting. Makes the iteration count timing-dependent.
   bool train_when_idle = false;
+  // Nice steps of the worker (and of the OpenMP threads it starts, which inherit them): the
+  // full system lowers it so that tracking keeps its pace on a machine with few cores.
+  int nice = 0;
 };
 
 // The GaussianMapping thread: a GaussianMapper driven by one worker thread through a bounded

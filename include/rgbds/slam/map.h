@@ -78,7 +78,28 @@ class Map {
   // while referenced elsewhere, so a thread still holding one adds nothing to the new map).
   void Clear(const WriteLock& lock);
 
+  // --- Restoring a saved map (map_database.h; the caller holds the write lock) ---
+
+  // Takes in a keyframe as it was saved. A good one becomes a keyframe of the map and enters the
+  // keyframe database (when it has a bag of words); a culled one (bad, with its parent and
+  // T_cam_parent) is kept for the poses of what refers to it. Unlike AddKeyFrame it registers no
+  // observation and changes no link: the caller restores map_points, observations, covisibility
+  // and the tree as saved. Throws rgbds::Error for an id already in the map (keyframes that
+  // Clear() left without a parent do not count).
+  void RestoreKeyFrame(std::shared_ptr<KeyFrame> keyframe, const WriteLock& lock);
+  // Takes in a good map point as saved (observations and statistics already set). Throws
+  // rgbds::Error for a bad point or an id already in the map.
+  void RestoreMapPoint(std::shared_ptr<MapPoint> point, const WriteLock& lock);
+  // Sets the spanning tree's root and the id counters. The counters only go up, so that no id
+  // this map issued before is issued again.
+  void RestoreRootAndIds(KeyFrame* first_keyframe, std::int64_t next_keyframe_id,
+                         std::int64_t next_point_id, const WriteLock& lock);
+
   // --- Reads (the caller holds a read or the write lock) ---
+
+  // The ids the map issues next (NextKeyFrameId(), CreateMapPoint()), for saving it.
+  std::int64_t KeyFrameIdCounter() const { return next_keyframe_id_; }
+  std::int64_t MapPointIdCounter() const { return next_point_id_; }
 
   std::vector<KeyFrame*> KeyFrames() const;                  // good keyframes by id
   std::vector<std::shared_ptr<MapPoint>> MapPoints() const;  // good points by id

@@ -98,7 +98,9 @@ class Tracker {
  public:
   // `vocabulary` (may be null; must outlive the tracker): keyframes get bags of words for place
   // recognition, and relocalisation searches the keyframe database. Without one, relocalisation
-  // ranks keyframes by thumbnail correlation.
+  // ranks keyframes by thumbnail correlation. A `map` that already holds keyframes (a loaded map
+  // database) is continued: the tracker starts lost and relocalises in it, and never replaces it
+  // with a new map.
   Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map, KeyFrameSink* sink,
           const features::Vocabulary* vocabulary = nullptr);
 
@@ -173,6 +175,7 @@ class Tracker {
   std::vector<std::shared_ptr<MapPoint>> local_points_;
   std::vector<TrajectoryRecord> trajectory_;
   double sink_ms_ = 0.0;
+  bool continues_map_ = false;
 };
 
 }  // namespace rgbds::slam

@@ -1,0 +1,126 @@
+// Outputs shared by `track` and `run`: per-frame tracking statistics, the sparse map as a point
+// cloud, and the loop-closing section of timing.json.
+#include <algorithm>
+#include <chrono>
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "rgbds/core/atomic_file.h"
+
+namespace rgbds::app {
+namespace {
+
+// The tracking time of the frames that started during [begin, end], against the run's median.
+struct StallFigures {
+  std::size_t frames = 0;
+  double median_ms = 0.0;
+  double max_ms = 0.0;
+};
+
+StallFigures FramesDuring(const std::vector<slam::FrameTrackingStats>& frames,
+                          slam::SteadyTime begin, slam::SteadyTime end) {
+  std::vector<double> during;
+  for (const slam::FrameTrackingStats& stats : frames) {
+    if (stats.started >= begin && stats.started <= end) {
+      during.push_back(stats.extraction_ms + stats.tracking_ms);
+    }
+  }
+  StallFigures figures;
+  figures.frames = during.size();
+  if (during.empty()) return figures;
+  std::sort(during.begin(), during.end());
+  figures.median_ms = during[during.size() / 2];
+  figures.max_ms = during.back();
+  return figures;
+}
+
+}  // namespace
+
+nlohmann::json LoopReport(const slam::LoopClosingStats& stats,
+                          const std::vector<slam::FrameTrackingStats>& frames,
+                          double median_frame_ms) {
+  nlohmann::json loops = nlohmann::json::array();
+  for (const slam::LoopClosure& loop : stats.loops) {
+    const StallFigures correction =
+        FramesDuring(frames, loop.correction_start, loop.correction_end);
+    nlohmann::json entry = {{"query_keyframe", loop.query_keyframe},
+                            {"loop_keyframe", loop.loop_keyframe},
+                            {"matches", loop.matches},
+                            {"correction_m", loop.correction_metres},
+                            {"correction_deg", loop.correction_degrees},
+                            {"essential_graph_keyframes", loop.essential_graph_keyframes},
+                            {"essential_graph_edges", loop.essential_graph_edges},
+                            {"essential_graph_ms", loop.essential_graph_ms},
+                            {"write_locked_ms", loop.write_locked_ms},
+                            {"correction_ms", std::chrono::duration<double, std::milli>(
+                                                  loop.correction_end - loop.correction_start)
+                                                  .count()},
+                            {"frames_during_correction", correction.frames},
+                            {"tracking_ms_during_correction_max", correction.max_ms},
+                            {"global_ba_applied", loop.global_bundle_applied},
+                            {"global_ba_aborted", loop.global_bundle_aborted}};
+    if (loop.global_bundle_applied || loop.global_bundle_aborted) {
+      const StallFigures gba =
+          FramesDuring(frames, loop.global_bundle_start, loop.global_bundle_end);
+      entry["global_ba_ms"] = std::chrono::duration<double, std::milli>(loop.global_bundle_end -
+                                                                        loop.global_bundle_start)
+                                  .count();
+      entry["frames_during_global_ba"] = gba.frames;
+      entry["tracking_ms_during_global_ba_median"] = gba.median_ms;
+      entry["tracking_ms_during_global_ba_max"] = gba.max_ms;
+    }
+    loops.push_back(entry);
+  }
+  return {{"keyframes", stats.keyframes},
+          {"queries", stats.queries},
+          {"query_ms_mean", stats.queries > 0 ? stats.query_ms / stats.queries : 0.0},
+          {"candidates", stats.candidates},
+          {"consistent_candidates", stats.consistent_candidates},
+          {"rejected_by_geometry", stats.rejected_geometry},
+          {"tracking_ms_median", median_frame_ms},
+          {"loops", loops}};
+}
+
+void WriteFrameStatistics(const std::filesystem::path& path,
+                          const std::vector<slam::FrameTrackingStats>& frames) {
+  WriteFileAtomically(path, [&frames](std::ostream& file) {
+    file << "frame,timestamp,state,features,features_with_depth,matches,keyframe,relocalised,"
+            "new_map,extraction_ms,tracking_ms,total_ms\n";
+    for (const slam::FrameTrackingStats& stats : frames) {
+      file << fmt::format("{},{:.6f},{},{},{},{},{},{},{},{:.3f},{:.3f},{:.3f}\n",
+                          stats.frame_index, stats.timestamp, slam::TrackingStateName(stats.state),
+                          stats.features, stats.features_with_depth, stats.matches,
+                          stats.keyframe ? 1 : 0, stats.relocalised ? 1 : 0, stats.new_map ? 1 : 0,
+                          stats.extraction_ms, stats.tracking_ms,
+                          stats.extraction_ms + stats.tracking_ms);
+    }
+  });
+}
+
+// The sparse map as a PLY point cloud (x y z and the number of observing keyframes).
+void WritePointCloud(const std::filesystem::path& path,
+                     const std::vector<std::shared_ptr<slam::MapPoint>>& points) {
+  WriteFileAtomically(path, [&points](std::ostream& file) {
+    file << "ply\nformat binary_little_endian 1.0\ncomment RGBDS-SLAM sparse map\n"
+         << "element vertex " << points.size() << "\n"
+         << "property float x\nproperty float y\nproperty float z\n"
+         << "property uchar observations\nend_header\n";
+    for (const auto& point : points) {
+      const float xyz[3] = {static_cast<float>(point->p_world.x()),
+                            static_cast<float>(point->p_world.y()),
+                            static_cast<float>(point->p_world.z())};
+      const auto observations =
+          static_cast<unsigned char>(std::min<std::size_t>(point->observations.size(), 255));
+      file.write(reinterpret_cast<const char*>(xyz), sizeof(xyz));
+      file.write(reinterpret_cast<const char*>(&observations), 1);
+    }
+  });
+}
+
+}  // namespace rgbds::app

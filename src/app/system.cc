@@ -1,0 +1,367 @@
+#include "rgbds/app/system.h"
+
+#include <chrono>
+#include <future>
+#include <utility>
+
+#include <spdlog/spdlog.h>
+
+#include "rgbds/core/error.h"
+#include "rgbds/slam/global_bundle_adjustment.h"
+
+namespace rgbds::app {
+
+SystemOptions SystemOptions::FromSettings(const Settings& settings) {
+  SystemOptions options;
+  options.tracker = slam::TrackerOptions::FromSettings(settings);
+  options.gaussian = GaussianMapperOptions::FromSettings(settings.gaussian);
+  options.iterations_per_keyframe = settings.gaussian.iterations_per_keyframe;
+  options.final_iterations = settings.gaussian.final_iterations;
+  return options;
+}
+
+void SystemOptions::Check() const {
+  tracker.Check();
+  local_mapping.Check();
+  loop.Check();
+  gaussian.Check();
+  RGBDS_CHECK(iterations_per_keyframe >= 0,
+              "SystemOptions.iterations_per_keyframe is {}, expected a non-negative count",
+              iterations_per_keyframe);
+  RGBDS_CHECK(final_iterations >= 0,
+              "SystemOptions.final_iterations is {}, expected a non-negative count",
+              final_iterations);
+  RGBDS_CHECK(mapping_nice >= 0 && mapping_nice <= 19,
+              "SystemOptions.mapping_nice is {}, expected 0 to 19", mapping_nice);
+  RGBDS_CHECK(gaussian_queue_capacity >= 1,
+              "SystemOptions.gaussian_queue_capacity is {}, expected at least 1",
+              gaussian_queue_capacity);
+  RGBDS_CHECK(final_bundle_iterations >= 0,
+              "SystemOptions.final_bundle_iterations is {}, expected a non-negative count",
+              final_bundle_iterations);
+}
+
+// The tracker's keyframe sink: takes each new keyframe's images for GaussianMapping, then hands
+// the keyframe to local mapping (the thread, or inline in sequential mode).
+class System::KeyFrameTap : public slam::KeyFrameSink {
+ public:
+  KeyFrameTap(System* system, slam::KeyFrameSink* downstream)
+      : system_(system), downstream_(downstream) {}
+
+  bool AcceptsKeyFrames() const override {
+    return downstream_ == nullptr || downstream_->AcceptsKeyFrames();
+  }
+  std::size_t QueuedKeyFrames() const override {
+    return downstream_ == nullptr ? 0 : downstream_->QueuedKeyFrames();
+  }
+  void InterruptBundleAdjustment() override {
+    if (downstream_ != nullptr) downstream_->InterruptBundleAdjustment();
+  }
+  void InsertKeyFrame(slam::KeyFrame* keyframe) override {
+    system_->OnKeyFrame(keyframe);
+    if (downstream_ != nullptr) {
+      downstream_->InsertKeyFrame(keyframe);
+    } else {
+      system_->inline_mapper_->ProcessKeyFrame(keyframe);
+      system_->OnMapped(keyframe);
+    }
+  }
+
+ private:
+  System* system_;
+  slam::KeyFrameSink* downstream_;
+};
+
+System::System(const SystemOptions& options, const PinholeCamera& camera,
+               const features::Vocabulary* vocabulary, std::unique_ptr<slam::Map> map,
+               std::unique_ptr<GaussianMapper> gaussian)
+    : options_(options),
+      camera_(camera),
+      vocabulary_(vocabulary),
+      map_(map != nullptr ? std::move(map) : std::make_unique<slam::Map>()) {
+  options_.Check();
+  camera_.Check("system camera");
+  // The tap gives GaussianMapping the images; the keyframes of the map database keep none.
+  options_.tracker.keep_keyframe_images = false;
+  const bool loop_closing =
+      options_.loop_closing && vocabulary_ != nullptr && !vocabulary_->empty();
+  if (options_.loop_closing && !loop_closing) {
+    spdlog::warn("no vocabulary: running without loop closing");
+  }
+  if (options_.gaussian_mapping && gaussian == nullptr) {
+    gaussian = std::make_unique<GaussianMapper>(camera_, options_.gaussian);
+  }
+  if (gaussian != nullptr) {
+    // A continued map: its Gaussian keyframes follow the corrections like new ones.
+    const slam::Map::ReadLock lock = map_->LockForReading();
+    for (const slam::KeyFrame* keyframe : map_->KeyFrames()) {
+      if (gaussian->HasKeyframe(static_cast<std::uint32_t>(keyframe->id))) {
+        gaussian_keyframes_.insert(keyframe->id);
+      }
+    }
+    for (const slam::KeyFrame* keyframe : map_->CulledKeyFrames()) {
+      if (gaussian->HasKeyframe(static_cast<std::uint32_t>(keyframe->id))) {
+        gaussian_keyframes_.insert(keyframe->id);
+      }
+    }
+  }
+  auto forward = [this](const std::vector<slam::KeyFramePoseUpdate>& updates) {
+    ForwardPoseUpdates(updates);
+  };
+
+  slam::KeyFrameSink* downstream = nullptr;
+  if (options_.sequential) {
+    inline_mapper_ = std::make_unique<slam::LocalMapper>(options_.local_mapping, map_.get());
+    inline_mapper_->SetPoseUpdateCallback(forward);
+    if (loop_closing) {
+      slam::LoopClosingOptions loop = options_.loop;
+      loop.background_global_bundle_adjustment = false;
+      loop_closer_ = std::make_unique<slam::LoopCloser>(loop, map_.get(), nullptr);
+      loop_closer_->SetPoseUpdateCallback(forward);
+    }
+    inline_gaussian_ = std::move(gaussian);
+  } else {
+    if (gaussian != nullptr) {
+      GaussianMappingThreadOptions thread_options;
+      thread_options.queue_capacity = options_.gaussian_queue_capacity;
+      thread_options.iterations_per_keyframe = options_.iterations_per_keyframe;
+      thread_options.train_when_idle = options_.train_when_idle;
+      thread_options.nice = options_.mapping_nice;
+      gaussian_thread_ =
+          std::make_unique<GaussianMappingThread>(std::move(gaussian), thread_options);
+    }
+    auto mapper = std::make_unique<slam::LocalMapper>(options_.local_mapping, map_.get());
+    mapper->SetPoseUpdateCallback(forward);
+    mapping_thread_ = std::make_unique<slam::LocalMappingThread>(
+        std::move(mapper), 8, [this](slam::KeyFrame* keyframe) { OnMapped(keyframe); });
+    if (loop_closing) {
+      loop_closer_ =
+          std::make_unique<slam::LoopCloser>(options_.loop, map_.get(), mapping_thread_.get());
+      loop_closer_->SetPoseUpdateCallback(forward);
+      loop_thread_ = std::make_unique<slam::LoopClosingThread>(loop_closer_.get());
+    }
+    stop_in_order_ =
+        std::make_unique<slam::StopMappingThreads>(mapping_thread_.get(), &loop_thread_);
+    downstream = mapping_thread_.get();
+  }
+  tap_ = std::make_unique<KeyFrameTap>(this, downstream);
+  tracker_ = std::make_unique<slam::Tracker>(
+      options_.tracker, camera_, map_.get(), tap_.get(),
+      loop_closing || vocabulary_ != nullptr ? vocabulary_ : nullptr);
+  if (!options_.sequential) {
+    tracking_thread_ = std::make_unique<slam::TrackingThread>(
+        tracker_.get(), [this](const slam::FrameTrackingStats& stats) { OnTracked(stats); });
+  }
+}
+
+System::~System() = default;
+
+void System::AddFrame(const FrameData& frame) {
+  RGBDS_CHECK(!finished_, "System: frame {} added after Finish(), expected every frame before it",
+              frame.index);
+  {
+    const std::lock_guard<std::mutex> lock(images_mutex_);
+    frames_in_flight_[frame.index] = frame;
+  }
+  ++frames_added_;
+  if (options_.sequential) {
+    const slam::FrameTrackingStats stats = tracker_->Track(frame);
+    inline_frames_.push_back(stats);
+    OnTracked(stats);
+  } else {
+    tracking_thread_->AddFrame(frame);
+  }
+}
+
+std::size_t System::QueuedFrames() const { return frames_added_.load() - frames_tracked_.load(); }
+
+void System::OnTracked(const slam::FrameTrackingStats& stats) {
+  {
+    const std::lock_guard<std::mutex> lock(images_mutex_);
+    frames_in_flight_.erase(stats.frame_index);
+  }
+  if (stats.state != slam::TrackingState::kOk) ++frames_lost_;
+  if (stats.new_map && frames_tracked_.load() > 0 && has_gaussian_map()) {
+    spdlog::warn(
+        "frame {}: tracking started a new map; the Gaussian map keeps any keyframes of the "
+        "abandoned one",
+        stats.frame_index);
+  }
+  state_ = static_cast<int>(stats.state);
+  ++frames_tracked_;
+}
+
+void System::OnKeyFrame(slam::KeyFrame* keyframe) {
+  if (inline_gaussian_ == nullptr && gaussian_thread_ == nullptr) return;
+  const std::lock_guard<std::mutex> lock(images_mutex_);
+  const auto frame = frames_in_flight_.find(keyframe->frame_index);
+  RGBDS_CHECK(frame != frames_in_flight_.end(),
+              "System: keyframe {} of frame {} has no images (the frame is not being tracked)",
+              keyframe->id, keyframe->frame_index);
+  ImagePyramidInput images;
+  images.rgb = frame->second.rgb;
+  images.depth = frame->second.depth;
+  if (options_.gaussian.loss.use_semantic) {
+    images.semantic_rgb = frame->second.semantic_rgb;
+    images.semantic_ids = frame->second.semantic_ids;
+  }
+  keyframe_images_[keyframe->id] = std::move(images);
+}
+
+void System::OnMapped(slam::KeyFrame* keyframe) {
+  if (inline_gaussian_ != nullptr || gaussian_thread_ != nullptr) {
+    ImagePyramidInput images;
+    bool found = false;
+    {
+      const std::lock_guard<std::mutex> lock(images_mutex_);
+      const auto entry = keyframe_images_.find(keyframe->id);
+      if (entry != keyframe_images_.end()) {
+        images = std::move(entry->second);
+        keyframe_images_.erase(entry);
+        found = true;
+      }
+    }
+    if (found) {
+      // The pose is read and the keyframe queued under handoff_mutex_: a correction reported
+      // meanwhile waits for it and is then forwarded.
+      const std::lock_guard<std::mutex> handoff(handoff_mutex_);
+      bool bad = false;
+      Pose T_world_cam;
+      {
+        const slam::Map::ReadLock lock = map_->LockForReading();
+        bad = keyframe->bad;
+        T_world_cam = map_->KeyFramePose(keyframe).inverse();
+      }
+      if (!bad) {
+        const auto id = static_cast<std::uint32_t>(keyframe->id);
+        if (gaussian_thread_ != nullptr) {
+          gaussian_thread_->AddKeyframe(id, T_world_cam, images);
+        } else {
+          inline_gaussian_->AddKeyframe(id, T_world_cam, images);
+          inline_gaussian_->Train(options_.iterations_per_keyframe);
+        }
+        gaussian_keyframes_.insert(keyframe->id);
+        ++gaussian_keyframes_sent_;
+      }
+    }
+  }
+  if (loop_thread_ != nullptr) {
+    loop_thread_->InsertKeyFrame(keyframe);
+  } else if (loop_closer_ != nullptr) {
+    loop_closer_->ProcessKeyFrame(keyframe);
+  }
+}
+
+void System::ForwardPoseUpdates(const std::vector<slam::KeyFramePoseUpdate>& updates) {
+  if (inline_gaussian_ == nullptr && gaussian_thread_ == nullptr) return;
+  const std::lock_guard<std::mutex> handoff(handoff_mutex_);
+  for (const slam::KeyFramePoseUpdate& update : updates) {
+    if (gaussian_keyframes_.count(update.keyframe_id) == 0) continue;
+    const auto id = static_cast<std::uint32_t>(update.keyframe_id);
+    if (gaussian_thread_ != nullptr) {
+      gaussian_thread_->UpdateKeyframePose(id, update.T_world_cam);
+    } else {
+      inline_gaussian_->UpdateKeyframePose(id, update.T_world_cam);
+    }
+  }
+}
+
+SystemResult System::Finish(const std::function<void(const SystemStatus&)>& on_progress) {
+  RGBDS_CHECK(!finished_, "System::Finish() called twice, expected once");
+  finished_ = true;
+  SystemResult result;
+  if (options_.sequential) {
+    result.frames = inline_frames_;
+    result.local_mapping = inline_mapper_->stats();
+  } else {
+    result.frames = tracking_thread_->Finish();
+    mapping_thread_->Flush();
+    if (loop_thread_ != nullptr) loop_thread_->Stop();
+    mapping_thread_->Stop();
+    result.local_mapping = mapping_thread_->stats();
+  }
+  if (loop_closer_ != nullptr) result.loop_closing = loop_closer_->stats();
+
+  bool has_keyframes = false;
+  {
+    const slam::Map::ReadLock lock = map_->LockForReading();
+    has_keyframes = map_->KeyFrameCount() > 1;
+  }
+  if (options_.final_bundle_iterations > 0 && has_keyframes) {
+    slam::BundleAdjustmentOptions bundle;
+    bundle.first_iterations = options_.final_bundle_iterations;
+    bundle.second_iterations = options_.final_bundle_iterations;
+    result.final_bundle = slam::GlobalBundleAdjustment(map_.get(), bundle);
+    ForwardPoseUpdates(result.final_bundle->updates);
+  }
+
+  const auto refinement_start = std::chrono::steady_clock::now();
+  if (gaussian_thread_ != nullptr) {
+    // The refinement runs on the mapping thread; this one reports its progress.
+    std::future<void> done = std::async(
+        std::launch::async, [this] { gaussian_thread_->Finish(options_.final_iterations); });
+    while (done.wait_for(std::chrono::milliseconds(500)) != std::future_status::ready) {
+      if (on_progress) on_progress(status());
+    }
+    done.get();
+    result.gaussian = gaussian_thread_->stats();
+  } else if (inline_gaussian_ != nullptr) {
+    constexpr int kChunk = 50;
+    for (int done = 0; done < options_.final_iterations; done += kChunk) {
+      inline_gaussian_->Train(std::min(kChunk, options_.final_iterations - done));
+      if (on_progress) on_progress(status());
+    }
+    result.gaussian = inline_gaussian_->stats();
+  }
+  result.final_refinement_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - refinement_start).count();
+  if (on_progress) on_progress(status());
+  return result;
+}
+
+SystemStatus System::status() const {
+  SystemStatus status;
+  status.frames_added = frames_added_.load();
+  status.frames_tracked = frames_tracked_.load();
+  status.frames_lost = frames_lost_.load();
+  status.state = static_cast<slam::TrackingState>(state_.load());
+  {
+    const slam::Map::ReadLock lock = map_->LockForReading();
+    status.keyframes = map_->KeyFrameCount();
+    status.map_points = map_->MapPointCount();
+  }
+  status.gaussian_keyframes_sent = gaussian_keyframes_sent_.load();
+  if (loop_closer_ != nullptr) status.loops = loop_closer_->stats().loops.size();
+  if (gaussian_thread_ != nullptr) {
+    status.gaussian = gaussian_thread_->stats();
+  } else if (inline_gaussian_ != nullptr) {
+    status.gaussian = inline_gaussian_->stats();
+  }
+  return status;
+}
+
+Trajectory System::EstimatedTrajectory() const { return tracker_->EstimatedTrajectory(); }
+
+Trajectory System::KeyFrameTrajectory() const {
+  Trajectory keyframes;
+  const slam::Map::ReadLock lock = map_->LockForReading();
+  for (const slam::KeyFrame* keyframe : map_->KeyFrames()) {
+    keyframes.push_back({keyframe->timestamp, keyframe->T_world_cam()});
+  }
+  return keyframes;
+}
+
+bool System::has_gaussian_map() const {
+  return gaussian_thread_ != nullptr || inline_gaussian_ != nullptr;
+}
+
+void System::WithGaussianMap(const std::function<void(GaussianMapper&)>& function) {
+  RGBDS_CHECK(has_gaussian_map(), "System: no Gaussian map (GaussianMapping is off)");
+  if (gaussian_thread_ != nullptr) {
+    gaussian_thread_->WithMapper(function);
+  } else {
+    function(*inline_gaussian_);
+  }
+}
+
+}  // namespace rgbds::app

@@ -23,3 +23,7 @@ ORBextractor.nLevels: 8
 ORBextractor.iniThFAST: 20
 ORBextractor.minThFAST: 7
 Dataset.layout: "replica-semantic-nerf"
+# The main job's Gaussian budget (tools/demo.sh runs the full system on this sequence in a few
+# minutes on 2 cores): a seeding grid of every 2nd pixel and a shorter final refinement.
+Gaussian.seedStride: 2
+Gaussian.finalIterations: 500

@@ -1,28 +1,25 @@
 #!/usr/bin/env bash
 # The README's first command: install, build, generate the synthetic sequence and run the main job
-# on it, printing its metrics.
-#
-# Until the full four-thread system lands, the main job is two steps: tracking with local mapping
-# (`rgbds_slam track`, its ATE against the ground truth), then Gaussian mapping at the ground-truth
-# poses (`rgbds_slam map --poses gt`) on the first RGBDS_DEMO_FRAMES frames (default 100, a few minutes
-# on two cores; 0 = the whole 300-frame sequence): it seeds, trains and densifies the RGB, depth
-# and semantic Gaussian map, renders every frame and prints the evaluation (PSNR, SSIM, depth L1,
-# mIoU per protocol, mapping speed). The trajectory figures are 0 by construction (the poses are
-# the ground truth).
+# on it — the full system (`rgbds_slam run`: Tracking, LocalMapping, LoopClosing and
+# GaussianMapping) — printing its metrics (ATE/RPE, PSNR, SSIM, depth L1, mIoU per protocol,
+# tracking and mapping speed). The run folder (out/synthetic by default) also holds the maps,
+# renders, timing, run.log and report.html. Extra arguments go to `run`, e.g. --sequential.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_BUILD_DIR:-$root/build}
 data_dir=${RGBDS_DEMO_DATA:-$root/data/synthetic}
-run_dir=${RGBDS_DEMO_RUN:-$root/out/synthetic_map}
-track_dir=${RGBDS_DEMO_TRACK:-$root/out/synthetic_track}
-frames=${RGBDS_DEMO_FRAMES:-100}
+run_dir=${RGBDS_DEMO_RUN:-$root/out/synthetic}
 
 bash "$root/tools/install_deps.sh"
 bash "$root/tools/build.sh"
 
-"$build_dir/rgbds_slam" synth --out "$data_dir" "$@"
+# The sequence is rendered once (about a minute); a complete folder from an earlier call is reused
+# when its settings carry the main job's Gaussian budget (written by this version of synth).
+if [ ! -s "$data_dir/settings.yaml" ] || ! grep -q '^Gaussian.seedStride' "$data_dir/settings.yaml" ||
+  [ "$(ls "$data_dir/rgb" 2>/dev/null | wc -l)" -lt 300 ]; then
+  "$build_dir/rgbds_slam" synth --out "$data_dir"
+fi
 "$build_dir/rgbds_slam" info --dataset "$data_dir" --config "$data_dir/settings.yaml"
-"$build_dir/rgbds_slam" track --config "$data_dir/settings.yaml" --dataset "$data_dir" \
-  --out "$track_dir"
-"$build_dir/rgbds_slam" map --config "$data_dir/settings.yaml" --dataset "$data_dir" \
-  --out "$run_dir" --poses gt --max-frames "$frames"
+"$build_dir/rgbds_slam" run --config "$data_dir/settings.yaml" --dataset "$data_dir" \
+  --out "$run_dir" "$@"
+echo "demo: report at $run_dir/report.html"

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Builds the threaded SLAM tests (rgbds_slam_thread_tests: the Tracking and LocalMapping threads,
-# unit and end to end) with ThreadSanitizer into ${RGBDS_TSAN_BUILD_DIR:-build-tsan} and runs
+# Builds the threaded tests (rgbds_slam_thread_tests: the Tracking, LocalMapping and LoopClosing
+# threads, unit and end to end; rgbds_system_tests: the four-thread System) with ThreadSanitizer into ${RGBDS_TSAN_BUILD_DIR:-build-tsan} and runs
 # them; a data race or a lock-order inversion in our code fails the run. tools/test.sh calls it
-# (RGBDS_SKIP_TSAN=1 skips it there). Only that target is built, so the run stays short.
+# (RGBDS_SKIP_TSAN=1 skips it there). Only those targets are built, so the run stays short.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_TSAN_BUILD_DIR:-$root/build-tsan}
@@ -15,9 +15,14 @@ cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE= \
   -DCMAKE_CXX_FLAGS="-fsanitize=thread -O1 -g" -DCMAKE_C_FLAGS="-fsanitize=thread -O1 -g" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" \
   -DRGBDS_BUILD_BENCHMARKS=OFF
-cmake --build "$build_dir" -j "$jobs" --target rgbds_slam_thread_tests
+cmake --build "$build_dir" -j "$jobs" --target rgbds_slam_thread_tests rgbds_system_tests
 
 # tools/tsan.supp names uninstrumented third-party code only; never our own.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/tools/tsan.supp ${TSAN_OPTIONS:-}"
 "$build_dir/tests/slam/rgbds_slam_thread_tests"
-echo "tsan: rgbds_slam_thread_tests passed under ThreadSanitizer ($(($(date +%s) - start)) s)"
+# The System's threaded runs (the Gaussian mapper with one OpenMP thread, so that libgomp's
+# uninstrumented synchronisation stays out of the picture).
+"$build_dir/tests/app/rgbds_system_tests" \
+  --gtest_filter='SystemTest.Threaded*:SystemTest.DestroyedWithoutFinish*:SystemTest.FinishIsOnce*'
+echo "tsan: rgbds_slam_thread_tests and the System's threaded tests passed under ThreadSanitizer" \
+  "($(($(date +%s) - start)) s)"

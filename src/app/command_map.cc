@@ -46,6 +46,7 @@ struct MapArguments {
   int final_iterations = -1;         // -1 = Gaussian.finalIterations
   bool no_eval = false;
   std::size_t render_every = 1;
+  std::string keyframes;  // a TUM file whose timestamps pick the keyframes (empty: the rule)
 };
 
 // The pose of every frame of the mapped range, std::nullopt where there is none.
@@ -218,13 +219,36 @@ int RunMap(const MapArguments& arguments) {
   // Stream the sequence: the main thread reads keyframe images while the mapping thread trains.
   GaussianMappingThread mapping(std::move(mapper), thread_options);
   KeyframeRule keyframe_rule(gaussian);
+  // --keyframes: the frames of a run's keyframes.txt (matched by timestamp), e.g. to map at the
+  // ground-truth poses exactly the keyframes that `run` mapped at its estimated ones.
+  std::optional<std::vector<bool>> chosen_keyframes;
+  if (!arguments.keyframes.empty()) {
+    const Trajectory chosen = ReadTumTrajectory(arguments.keyframes);
+    chosen_keyframes.emplace(frames, false);
+    std::size_t matched = 0;
+    for (std::size_t index = 0; index < frames; ++index) {
+      for (const StampedPose& keyframe : chosen) {
+        if (std::abs(keyframe.timestamp - dataset->timestamp(index)) <=
+            effective_settings.dataset.max_time_difference) {
+          (*chosen_keyframes)[index] = true;
+          ++matched;
+          break;
+        }
+      }
+    }
+    RGBDS_CHECK(matched > 0,
+                "--keyframes {}: none of its {} timestamps is within {} s of a mapped frame, "
+                "expected keyframes of this sequence",
+                arguments.keyframes, chosen.size(), effective_settings.dataset.max_time_difference);
+  }
   Trajectory trajectory;
   Trajectory keyframes;
   for (std::size_t index = 0; index < frames; ++index) {
     if (poses[index]) {
       const Pose& T_world_cam = *poses[index];
       trajectory.push_back({dataset->timestamp(index), T_world_cam});
-      if (keyframe_rule.IsKeyframe(index, T_world_cam)) {
+      if (chosen_keyframes ? (*chosen_keyframes)[index]
+                           : keyframe_rule.IsKeyframe(index, T_world_cam)) {
         keyframe_rule.Taken(index, T_world_cam);
         keyframes.push_back({dataset->timestamp(index), T_world_cam});
         const FrameData frame = dataset->Load(index);
@@ -335,6 +359,9 @@ Action RegisterMapCommand(CLI::App& app) {
       ->add_option("--final-iterations", arguments->final_iterations,
                    "Refinement steps after the last frame (default: Gaussian.finalIterations)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()));
+  command->add_option("--keyframes", arguments->keyframes,
+                      "Map exactly the frames of this TUM file's timestamps as keyframes (e.g. a "
+                      "run's keyframes.txt) instead of the Gaussian.keyframe* rule");
   command->add_flag("--no-eval", arguments->no_eval, "Skip the evaluation (metrics.json)");
   command
       ->add_option("--render-every", arguments->render_every,

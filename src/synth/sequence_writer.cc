@@ -144,6 +144,10 @@ std::string SettingsYamlText(const SyntheticOptions& options, const PinholeCamer
   text += "ORBextractor.iniThFAST: 20\n";
   text += "ORBextractor.minThFAST: 7\n";
   text += "Dataset.layout: \"replica-semantic-nerf\"\n";
+  // The main job's Gaussian budget (tools/demo.sh runs the full system on this sequence in a few
+  // minutes on 2 cores): a seeding grid of every 2nd pixel and a shorter final refinement.
+  text += "Gaussian.seedStride: 2\n";
+  text += "Gaussian.finalIterations: 500\n";
   return text;
 }
 

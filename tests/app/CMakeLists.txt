@@ -10,3 +10,9 @@ rgbds_test(rgbds_system_tests
   SOURCES system_test.cc map_store_test.cc
   DEPS rgbds_system rgbds_synth rgbds_eval rgbds_io)
 target_include_directories(rgbds_system_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/slam)
+
+# `rgbds_slam run` end to end: the run folder, render --map, --load-map, a corrupted map, SIGINT.
+add_test(NAME run_end_to_end
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:rgbds_slam>
+                 ${CMAKE_CURRENT_BINARY_DIR}/run_test_work)
+set_tests_properties(run_end_to_end PROPERTIES TIMEOUT 600)

@@ -472,6 +472,11 @@ int RunRun(const RunArguments& arguments) {
   if (evaluation_options) {
     if (trajectory.empty()) {
       spdlog::warn("no frame was tracked: nothing to evaluate");
+    } else if (dataset->ReferenceTrajectory().empty()) {
+      spdlog::warn(
+          "dataset {} has no ground-truth poses: run not evaluated (no metrics.json, "
+          "no report.html)",
+          dataset->root().string());
     } else {
       const nlohmann::json status = {{"interrupted", interrupted},
                                      {"frames_read", frames_read},

@@ -13,6 +13,7 @@
 
 #include <opencv2/core/utility.hpp>
 
+#include "../support/test_files.h"
 #include "rgbds/app/map_store.h"
 #include "rgbds/app/system.h"
 #include "rgbds/core/error.h"
@@ -49,12 +50,11 @@ SystemOptions TestOptions() {
   return options;
 }
 
+::testing::Environment* const kScratchEnvironment =
+    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_map_store"));
+
 fs::path TestFolder(const char* name) {
-  const fs::path folder =
-      fs::temp_directory_path() / fmt::format("rgbds_map_store_{}_{}", name, ::getpid());
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  return folder;
+  return static_cast<const test::ScratchRoot*>(kScratchEnvironment)->Folder(name);
 }
 
 MapSource SequenceSource() {

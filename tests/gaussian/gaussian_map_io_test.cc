@@ -1,6 +1,7 @@
 // gaussians.bin: the Gaussian map saved and restored exactly (renders, counts, keyframes,
 // training state, continued training), and files that must be refused.
 #include "rgbds/gaussian/gaussian_map_io.h"
+#include "../support/test_files.h"
 
 #include <unistd.h>
 
@@ -85,51 +86,18 @@ ImagePyramidInput ImagesOf(const GaussianKeyframeState& keyframe) {
   return PlaneImages(keyframe.T_world_cam);
 }
 
-// This process's scratch folder, removed when the tests end.
-fs::path TestRoot() {
-  return fs::temp_directory_path() / ("rgbds_gaussian_map_io_" + std::to_string(::getpid()));
+::testing::Environment* const kScratchEnvironment =
+    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_gaussian_map_io"));
+const test::ScratchRoot& Scratch() {
+  return *static_cast<const test::ScratchRoot*>(kScratchEnvironment);
 }
 
-class RemoveTestRoot : public ::testing::Environment {
- public:
-  void TearDown() override { fs::remove_all(TestRoot()); }
-};
-const ::testing::Environment* const kRemoveTestRoot =
-    ::testing::AddGlobalTestEnvironment(new RemoveTestRoot);
+fs::path TestFolder(const std::string& name) { return Scratch().Folder(name); }
 
-fs::path TestFolder(const std::string& name) {
-  const fs::path folder = TestRoot() / name;
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  return folder;
-}
-
-std::vector<std::uint8_t> ReadBytes(const fs::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
-}
-
-void WriteBytes(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
-  std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  file.write(reinterpret_cast<const char*>(bytes.data()),
-             static_cast<std::streamsize>(bytes.size()));
-}
-
-// The rgbds::Error message of `function` ("" when it does not throw).
-template <typename Function>
-std::string ErrorOf(Function&& function) {
-  try {
-    function();
-  } catch (const Error& error) {
-    return error.what();
-  }
-  return "";
-}
-
-void ExpectContains(const std::string& message, const std::string& part) {
-  EXPECT_NE(message.find(part), std::string::npos)
-      << "message: \"" << message << "\"\nexpected to contain: " << part;
-}
+using test::ErrorOf;
+using test::ExpectContains;
+using test::ReadBytes;
+using test::WriteBytes;
 
 double MaxDifference(const FloatImage& a, const FloatImage& b) {
   EXPECT_EQ(a.data.size(), b.data.size());

@@ -2,6 +2,7 @@
 // saved and loaded back exactly, relocalisation and tracking in a loaded map, vocabularies that
 // differ, and files that must be refused.
 #include "rgbds/slam/map_database.h"
+#include "../support/test_files.h"
 
 #include <unistd.h>
 
@@ -38,50 +39,18 @@ constexpr std::size_t kMappedFrames = 36;
 constexpr std::size_t kOverlapFrom = 28;
 constexpr std::size_t kContinueTo = 44;
 
-// This process's scratch folder, removed when the tests end.
-fs::path TestRoot() {
-  return fs::temp_directory_path() / ("rgbds_map_database_" + std::to_string(::getpid()));
+::testing::Environment* const kScratchEnvironment =
+    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_map_database"));
+const test::ScratchRoot& Scratch() {
+  return *static_cast<const test::ScratchRoot*>(kScratchEnvironment);
 }
 
-class RemoveTestRoot : public ::testing::Environment {
- public:
-  void TearDown() override { fs::remove_all(TestRoot()); }
-};
-const ::testing::Environment* const kRemoveTestRoot =
-    ::testing::AddGlobalTestEnvironment(new RemoveTestRoot);
+fs::path TestFolder(const std::string& name) { return Scratch().Folder(name); }
 
-fs::path TestFolder(const std::string& name) {
-  const fs::path folder = TestRoot() / name;
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  return folder;
-}
-
-std::vector<std::uint8_t> ReadBytes(const fs::path& path) {
-  std::ifstream file(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>()};
-}
-
-void WriteBytes(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
-  std::ofstream file(path, std::ios::binary | std::ios::trunc);
-  file.write(reinterpret_cast<const char*>(bytes.data()),
-             static_cast<std::streamsize>(bytes.size()));
-}
-
-template <typename Function>
-std::string ErrorOf(Function&& function) {
-  try {
-    function();
-  } catch (const Error& error) {
-    return error.what();
-  }
-  return "";
-}
-
-void ExpectContains(const std::string& message, const std::string& part) {
-  EXPECT_NE(message.find(part), std::string::npos)
-      << "message: \"" << message << "\"\nexpected to contain: " << part;
-}
+using test::ErrorOf;
+using test::ExpectContains;
+using test::ReadBytes;
+using test::WriteBytes;
 
 // --- Comparing two maps ---
 

@@ -1,6 +1,7 @@
 // The map folder: manifest, sizes and checksums, and replacing a folder only once the new one
 // is complete.
 #include "rgbds/slam/map_folder.h"
+#include "../support/test_files.h"
 
 #include <unistd.h>
 
@@ -21,24 +22,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// This process's scratch folder, removed when the tests end.
-fs::path TestRoot() {
-  return fs::temp_directory_path() / ("rgbds_map_folder_" + std::to_string(::getpid()));
+::testing::Environment* const kScratchEnvironment =
+    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_map_folder"));
+const test::ScratchRoot& Scratch() {
+  return *static_cast<const test::ScratchRoot*>(kScratchEnvironment);
 }
 
-class RemoveTestRoot : public ::testing::Environment {
- public:
-  void TearDown() override { fs::remove_all(TestRoot()); }
-};
-const ::testing::Environment* const kRemoveTestRoot =
-    ::testing::AddGlobalTestEnvironment(new RemoveTestRoot);
-
-fs::path TestFolder(const std::string& name) {
-  const fs::path folder = TestRoot() / name;
-  fs::remove_all(folder);
-  fs::create_directories(folder);
-  return folder;
-}
+fs::path TestFolder(const std::string& name) { return Scratch().Folder(name); }
 
 std::string ReadText(const fs::path& path) {
   std::ifstream file(path, std::ios::binary);
@@ -49,20 +39,8 @@ void WriteText(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
 }
 
-template <typename Function>
-std::string ErrorOf(Function&& function) {
-  try {
-    function();
-  } catch (const Error& error) {
-    return error.what();
-  }
-  return "";
-}
-
-void ExpectContains(const std::string& message, const std::string& part) {
-  EXPECT_NE(message.find(part), std::string::npos)
-      << "message: \"" << message << "\"\nexpected to contain: " << part;
-}
+using test::ErrorOf;
+using test::ExpectContains;
 
 // A folder file holding `text`, reporting `count` as "things".
 MapFolderFile TextFile(const std::string& name, const std::string& text, int count = 1) {

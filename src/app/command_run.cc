@@ -285,18 +285,8 @@ int RunRun(const RunArguments& arguments) {
     loaded_vocabulary = features::Vocabulary::Load(arguments.vocabulary);
     vocabulary = &loaded_vocabulary;
   }
-  const std::filesystem::path out_dir = arguments.out_dir;
-  const std::filesystem::path renders_dir = PrepareOutputFolder(out_dir);
-  const std::size_t frames =
-      arguments.max_frames > 0 ? std::min(arguments.max_frames, dataset->size()) : dataset->size();
-
-  RunLog log(out_dir / "run.log");
-  spdlog::info("run: {} frames of {} ({}), {} mode, Gaussian mapping {}, loop closing {}", frames,
-               dataset->root().string(), LayoutName(dataset->layout()),
-               arguments.sequential ? "sequential" : "threaded",
-               options.gaussian_mapping ? "on" : "off", options.loop_closing ? "on" : "off");
-
-  // A map to continue: the tracker relocalises in it; its Gaussian keyframes get their images
+  // A map to continue (loaded before the output folder is touched: a bad map leaves it as it
+  // was): the tracker relocalises in it; its Gaussian keyframes get their images
   // from the dataset the map was made from (this one, or the one its source.json names).
   std::unique_ptr<slam::Map> loaded_map;
   std::unique_ptr<GaussianMapper> loaded_gaussian;
@@ -330,6 +320,17 @@ int RunRun(const RunArguments& arguments) {
                    ? fmt::format(", {} Gaussians", loaded_gaussian->model().size())
                    : std::string());
   }
+  const std::filesystem::path out_dir = arguments.out_dir;
+  const std::filesystem::path renders_dir = PrepareOutputFolder(out_dir);
+  const std::size_t frames =
+      arguments.max_frames > 0 ? std::min(arguments.max_frames, dataset->size()) : dataset->size();
+
+  RunLog log(out_dir / "run.log");
+  spdlog::info("run: {} frames of {} ({}), {} mode, Gaussian mapping {}, loop closing {}", frames,
+               dataset->root().string(), LayoutName(dataset->layout()),
+               arguments.sequential ? "sequential" : "threaded",
+               options.gaussian_mapping ? "on" : "off", options.loop_closing ? "on" : "off");
+
   System system(options, dataset->camera(), vocabulary, std::move(loaded_map),
                 std::move(loaded_gaussian));
   RunProgress progress(frames, options.gaussian_mapping ? options.final_iterations : 0, start,

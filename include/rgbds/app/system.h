@@ -94,7 +94,8 @@ struct SystemResult {
 // every thread; the destructor does the same (without the final steps) when an exception
 // unwinds, so the system never deadlocks or crashes at exit.
 //
-// Not copyable; AddFrame() and Finish() from one thread, status() from any.
+// Not copyable; AddFrame() and Finish() from one thread; status() from any thread in threaded
+// mode (in sequential mode everything runs on the caller's thread, so from that one).
 class System {
  public:
   // `vocabulary` must outlive the system (null: relocalisation by thumbnails, no loop closing).

@@ -11,42 +11,30 @@
 #include <memory>
 #include <vector>
 
-#include <opencv2/core/utility.hpp>
-
 #include "../support/test_files.h"
 #include "rgbds/app/map_store.h"
 #include "rgbds/app/system.h"
 #include "rgbds/core/error.h"
 #include "rgbds/features/vocabulary.h"
-#include "synthetic_run.h"
+#include "system_test_support.h"
 
 namespace rgbds::app {
 namespace {
 
 namespace fs = std::filesystem;
-using slam::test_support::SyntheticSequence;
 
 class SerialOpenCv : public ::testing::Environment {
  public:
-  void SetUp() override { cv::setNumThreads(0); }
+  void SetUp() override { test_support::SerialOpenCv(); }
 };
 ::testing::Environment* const kSerialOpenCv = ::testing::AddGlobalTestEnvironment(new SerialOpenCv);
 
-const SyntheticSequence& Sequence() {
-  static const SyntheticSequence sequence;
-  return sequence;
-}
+using test_support::Sequence;
 
+// Sequential, with densification and pruning in every phase.
 SystemOptions TestOptions() {
-  SystemOptions options = SystemOptions::FromSettings(Sequence().settings());
-  options.tracker = slam::test_support::TestTrackerOptions(Sequence().settings());
-  options.sequential = true;
-  options.iterations_per_keyframe = 4;
-  options.final_iterations = 10;
-  options.final_bundle_iterations = 5;
-  options.gaussian.seeding.stride = 4;
-  options.gaussian.threads = 1;
-  options.gaussian.densify.interval = 7;  // densification and pruning happen in every phase
+  SystemOptions options = test_support::TestOptions(/*sequential=*/true);
+  options.gaussian.densify.interval = 7;
   return options;
 }
 

@@ -8,41 +8,22 @@
 #include <memory>
 #include <vector>
 
-#include <opencv2/core/utility.hpp>
-
 #include "rgbds/app/system.h"
 #include "rgbds/core/error.h"
 #include "rgbds/features/vocabulary.h"
-#include "synthetic_run.h"
+#include "system_test_support.h"
 
 namespace rgbds::app {
 namespace {
 
-using slam::test_support::SyntheticSequence;
-
 class SerialOpenCv : public ::testing::Environment {
  public:
-  void SetUp() override { cv::setNumThreads(0); }
+  void SetUp() override { test_support::SerialOpenCv(); }
 };
 ::testing::Environment* const kSerialOpenCv = ::testing::AddGlobalTestEnvironment(new SerialOpenCv);
 
-const SyntheticSequence& Sequence() {
-  static const SyntheticSequence sequence;
-  return sequence;
-}
-
-SystemOptions TestOptions(bool sequential) {
-  SystemOptions options = SystemOptions::FromSettings(Sequence().settings());
-  options.tracker = slam::test_support::TestTrackerOptions(Sequence().settings());
-  options.sequential = sequential;
-  options.iterations_per_keyframe = 4;
-  options.final_iterations = 10;
-  options.final_bundle_iterations = 5;
-  options.gaussian.seeding.stride = 4;
-  options.gaussian.threads = 1;
-  options.train_when_idle = false;
-  return options;
-}
+using test_support::Sequence;
+using test_support::TestOptions;
 
 struct Outcome {
   SystemResult result;

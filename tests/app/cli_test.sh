@@ -7,26 +7,8 @@ rm -rf "$work"
 mkdir -p "$work"
 failures=0
 
-fail() {
-  echo "FAIL: $*" >&2
-  failures=$((failures + 1))
-}
-
-# expect_error DESCRIPTION PATTERN COMMAND...: the command must exit non-zero with one
-# "rgbds_slam: error:" line on stderr that matches PATTERN.
-expect_error() {
-  local description=$1 pattern=$2
-  shift 2
-  local stderr_file=$work/stderr.txt
-  if "$@" >/dev/null 2>"$stderr_file"; then
-    fail "$description: exited 0"
-    return
-  fi
-  if ! grep -q "^rgbds_slam: error: .*$pattern" "$stderr_file"; then
-    fail "$description: message does not match '$pattern':"
-    cat "$stderr_file" >&2
-  fi
-}
+# shellcheck source=cli_checks.sh
+source "$(dirname "$0")/cli_checks.sh"
 
 data=$work/synth
 "$binary" synth --out "$data" --frames 12 --width 160 --height 120 --seed 3 >"$work/synth.txt" ||

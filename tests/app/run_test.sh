@@ -10,22 +10,8 @@ rm -rf "$work"
 mkdir -p "$work"
 failures=0
 
-fail() {
-  echo "FAIL: $*" >&2
-  failures=$((failures + 1))
-}
-
-# expect_error DESCRIPTION PATTERN COMMAND...: non-zero exit and one matching error line.
-expect_error() {
-  local description=$1 pattern=$2
-  shift 2
-  if "$@" >/dev/null 2>"$work/stderr.txt"; then
-    fail "$description: exited 0"
-    return
-  fi
-  grep -q "^rgbds_slam: error: .*$pattern" "$work/stderr.txt" ||
-    { fail "$description: message does not match '$pattern':"; cat "$work/stderr.txt" >&2; }
-}
+# shellcheck source=cli_checks.sh
+source "$(dirname "$0")/cli_checks.sh"
 
 poses() { grep -vc '^#' "$1"; }
 

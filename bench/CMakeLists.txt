@@ -43,3 +43,12 @@ add_executable(rgbds_place_recognition place_recognition.cc)
 target_link_libraries(rgbds_place_recognition PRIVATE rgbds_slam_core rgbds_features rgbds_io
                       CLI11::CLI11 nlohmann_json::nlohmann_json)
 rgbds_target_defaults(rgbds_place_recognition)
+
+# The CUDA back-end against the CPU one (tools/gpu_check.sh runs it on a GPU machine).
+if(RGBDS_CUDA)
+  add_executable(rgbds_cuda_benchmark cuda_benchmark.cc)
+  target_link_libraries(rgbds_cuda_benchmark PRIVATE rgbds_gaussian rgbds_gaussian_cuda
+                        CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_include_directories(rgbds_cuda_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/gaussian)
+  rgbds_target_defaults(rgbds_cuda_benchmark)
+endif()

@@ -14,7 +14,7 @@ start=$(date +%s)
 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE= \
   -DCMAKE_CXX_FLAGS="-fsanitize=thread -O1 -g" -DCMAKE_C_FLAGS="-fsanitize=thread -O1 -g" \
   -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" \
-  -DRGBDS_BUILD_BENCHMARKS=OFF
+  -DRGBDS_BUILD_BENCHMARKS=OFF -DRGBDS_WITH_CUDA=OFF
 cmake --build "$build_dir" -j "$jobs" --target rgbds_slam_thread_tests rgbds_system_tests
 
 # tools/tsan.supp names uninstrumented third-party code only; never our own.

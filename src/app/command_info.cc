@@ -33,4 +33,21 @@ Action RegisterInfoCommand(CLI::App& app) {
   };
 }
 
+Action RegisterDevicesCommand(CLI::App& app) {
+  app.add_subcommand("devices",
+                     "Print the compute devices this build can use for Gaussian mapping and "
+                     "which one --device auto picks");
+  return []() {
+    fmt::print("cuda back-end  {}\n", CudaBackendBuilt() ? "built" : "not built");
+    const int count = CudaDeviceCount();
+    fmt::print("cuda devices   {}\n", count);
+    if (count > 0) fmt::print("cuda device 0  {}\n", CudaDeviceDescription());
+    const std::string reason = CudaUnavailableReason();
+    if (!reason.empty()) fmt::print("cuda           unavailable: {}\n", reason);
+    fmt::print("auto selects   {}\n",
+               ComputeDeviceName(ResolveComputeDevice(ComputeDevice::kAuto)));
+    return 0;
+  };
+}
+
 }  // namespace rgbds::app

@@ -47,6 +47,7 @@ struct MapArguments {
   bool no_eval = false;
   std::size_t render_every = 1;
   std::string keyframes;  // a TUM file whose timestamps pick the keyframes (empty: the rule)
+  std::string device = "auto";
 };
 
 // The pose of every frame of the mapped range, std::nullopt where there is none.
@@ -187,6 +188,7 @@ int RunMap(const MapArguments& arguments) {
   GaussianMapperOptions mapper_options = GaussianMapperOptions::FromSettings(gaussian);
   mapper_options.seed = arguments.seed;
   mapper_options.threads = arguments.threads;
+  mapper_options.device = ResolveDeviceArgument(arguments.device);
   if (arguments.no_semantic) {
     mapper_options.loss.use_semantic = false;
   } else if (mapper_options.loss.use_semantic && !dataset->has_semantics()) {
@@ -348,6 +350,7 @@ Action RegisterMapCommand(CLI::App& app) {
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
   command->add_option("--seed", arguments->seed, "Mapper seed (keyframe sampling, splits)")
       ->capture_default_str();
+  AddDeviceOption(*command, &arguments->device);
   command->add_option("--threads", arguments->threads, "Mapper threads (0 = all cores)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();

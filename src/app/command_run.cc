@@ -47,7 +47,7 @@ struct RunArguments {
   bool no_semantic = false;
   bool realtime = false;
   std::uint64_t seed = 1;
-  std::string device = "cpu";
+  std::string device = "auto";
   int threads = 0;
   bool sequential = false;
   bool no_loop_closing = false;
@@ -247,11 +247,7 @@ std::vector<std::pair<std::size_t, Pose>> FramePoses(const Trajectory& trajector
 
 int RunRun(const RunArguments& arguments) {
   const Clock::time_point start = Clock::now();
-  RGBDS_CHECK(arguments.device == "cpu" || arguments.device == "cuda",
-              "--device is '{}', expected cpu or cuda", arguments.device);
-  RGBDS_CHECK(arguments.device == "cpu",
-              "--device cuda: this build has no CUDA back-end (build with nvcc present and "
-              "-DRGBDS_WITH_CUDA=ON), expected --device cpu");
+  const ComputeDevice device = ResolveDeviceArgument(arguments.device);
 
   // Everything is read and checked before any work starts.
   std::optional<Settings> settings;
@@ -265,6 +261,7 @@ int RunRun(const RunArguments& arguments) {
   options.mapping_nice = arguments.mapping_nice;
   options.gaussian.seed = arguments.seed;
   options.gaussian.threads = arguments.threads;
+  options.gaussian.device = device;
   if (arguments.iterations_per_keyframe >= 0) {
     options.iterations_per_keyframe = arguments.iterations_per_keyframe;
   }
@@ -436,7 +433,8 @@ int RunRun(const RunArguments& arguments) {
       {"interrupted", interrupted},
       {"frames_read", frames_read},
       {"frames_dropped", frames_dropped},
-      {"realtime", arguments.realtime}};
+      {"realtime", arguments.realtime},
+      {"device", DeviceDescription(device)}};
   const std::optional<double> peak_memory_mb = PeakResidentMegabytes();
   if (peak_memory_mb) timing["peak_memory_mb"] = *peak_memory_mb;
   if (result.loop_closing) {
@@ -518,8 +516,7 @@ Action RegisterRunCommand(CLI::App& app) {
                     "with");
   command->add_option("--seed", arguments->seed, "Gaussian mapper seed (keyframe sampling, splits)")
       ->capture_default_str();
-  command->add_option("--device", arguments->device, "Rasterizer back-end: cpu or cuda")
-      ->capture_default_str();
+  AddDeviceOption(*command, &arguments->device);
   command
       ->add_option("--threads", arguments->threads,
                    "OpenMP threads of the Gaussian mapper (0 = all cores)")

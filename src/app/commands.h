@@ -14,6 +14,7 @@
 #include "rgbds/core/settings.h"
 #include "rgbds/eval/run_evaluation.h"
 #include "rgbds/eval/run_folder.h"
+#include "rgbds/gaussian/compute_device.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/slam/loop_closer.h"
 #include "rgbds/slam/map_point.h"
@@ -29,6 +30,7 @@ using Action = std::function<int()>;
 Action RegisterSynthCommand(CLI::App& app);
 Action RegisterEvalCommand(CLI::App& app);
 Action RegisterInfoCommand(CLI::App& app);
+Action RegisterDevicesCommand(CLI::App& app);
 Action RegisterRenderCommand(CLI::App& app);
 Action RegisterMapCommand(CLI::App& app);
 Action RegisterTrackCommand(CLI::App& app);
@@ -67,6 +69,15 @@ struct EvaluationArguments {
   // can check them before it starts any work.
   RunEvaluationOptions Options(const std::optional<Settings>& settings) const;
 };
+
+// --device auto|cpu|cuda of the commands that map (run, map).
+void AddDeviceOption(CLI::App& command, std::string* device);
+// The --device argument resolved (auto: CUDA where this build has it and a GPU is present) and
+// logged. Throws rgbds::Error for an unknown name, or cuda where CUDA cannot be used (the error
+// says why), before any work starts.
+ComputeDevice ResolveDeviceArgument(const std::string& device);
+// "cpu", or "cuda (NVIDIA H100 80GB HBM3 (compute 9.0, 79 GiB))", for logs and metrics.
+std::string DeviceDescription(ComputeDevice device);
 
 // Peak resident memory (VmHWM of /proc/self/status) in MiB; std::nullopt where the kernel does
 // not report it.

@@ -22,10 +22,10 @@ int main(int argc, char** argv) {
   std::map<const CLI::App*, rgbds::app::Action> actions;
   for (const auto& register_command :
        {rgbds::app::RegisterSynthCommand, rgbds::app::RegisterEvalCommand,
-        rgbds::app::RegisterInfoCommand, rgbds::app::RegisterRenderCommand,
-        rgbds::app::RegisterMapCommand, rgbds::app::RegisterTrackCommand,
-        rgbds::app::RegisterRunCommand, rgbds::app::RegisterTableCommand,
-        rgbds::app::RegisterVocabCommand}) {
+        rgbds::app::RegisterInfoCommand, rgbds::app::RegisterDevicesCommand,
+        rgbds::app::RegisterRenderCommand, rgbds::app::RegisterMapCommand,
+        rgbds::app::RegisterTrackCommand, rgbds::app::RegisterRunCommand,
+        rgbds::app::RegisterTableCommand, rgbds::app::RegisterVocabCommand}) {
     rgbds::app::Action action = register_command(app);
     actions[app.get_subcommands({}).back()] = std::move(action);
   }

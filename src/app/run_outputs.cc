@@ -8,10 +8,12 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
 #include "rgbds/core/atomic_file.h"
+#include "rgbds/core/error.h"
 
 namespace rgbds::app {
 namespace {
@@ -121,6 +123,27 @@ void WritePointCloud(const std::filesystem::path& path,
       file.write(reinterpret_cast<const char*>(&observations), 1);
     }
   });
+}
+
+void AddDeviceOption(CLI::App& command, std::string* device) {
+  command
+      .add_option("--device", *device,
+                  "Where Gaussian mapping and rendering run: auto (CUDA when this build has it "
+                  "and a GPU is present, else the CPU), cpu or cuda")
+      ->capture_default_str();
+}
+
+ComputeDevice ResolveDeviceArgument(const std::string& device) {
+  RGBDS_CHECK(device == "auto" || device == "cpu" || device == "cuda",
+              "--device is '{}', expected auto, cpu or cuda", device);
+  const ComputeDevice resolved = ResolveComputeDevice(ParseComputeDevice(device));
+  spdlog::info("Gaussian mapping on {}", DeviceDescription(resolved));
+  return resolved;
+}
+
+std::string DeviceDescription(ComputeDevice device) {
+  if (device != ComputeDevice::kCuda) return "cpu";
+  return fmt::format("cuda ({})", CudaDeviceDescription());
 }
 
 }  // namespace rgbds::app

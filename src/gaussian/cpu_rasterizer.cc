@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 
+#include "rasterizer_checks.h"
 #include "rasterizer_math.h"
 #include "rgbds/core/error.h"
 
@@ -86,26 +87,6 @@ void SizeImage(int width, int height, int channels, FloatImage* image) {
   image->height = height;
   image->channels = channels;
   image->data.resize(static_cast<std::size_t>(width) * height * channels);
-}
-
-void CheckModel(const GaussianModel& model) {
-  const std::size_t n = model.size();
-  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
-  RGBDS_CHECK(model.position_x.size() == n && model.position_y.size() == n &&
-                  model.position_z.size() == n && model.opacity_logit.size() == n &&
-                  model.sh_dc.size() == 3 * n && model.sh_rest.size() == 3 * rest * n &&
-                  model.semantic.size() == 3 * n,
-              "Gaussian model arrays are inconsistent with its size {} (sh degree {})", n,
-              model.sh_degree());
-  RGBDS_CHECK(n < (std::size_t{1} << 31), "{} Gaussians exceed the rasterizer's 2^31 limit", n);
-}
-
-void CheckGradientImage(const FloatImage& image, int channels, const char* name, int width,
-                        int height) {
-  if (image.empty()) return;
-  RGBDS_CHECK(image.width == width && image.height == height && image.channels == channels,
-              "{} gradient image is {}x{}x{}, expected {}x{}x{} (or empty for zero)", name,
-              image.width, image.height, image.channels, width, height, channels);
 }
 
 }  // namespace
@@ -246,10 +227,11 @@ void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView&
       double p[3];
       ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
       raster::ScreenGaussian<double> sg;
-      // Radius and log-opacity in float (libm's double exp/log1p were ~5 % of the forward pass);
-      // the centre and the extents stay in double.
-      const double radius = std::exp(model.log_radius[i]);
-      const double log_opacity = raster::LogSigmoid(model.opacity_logit[i]);
+      // Radius and log-opacity as every back-end rounds them (rasterizer_math.h); the centre and
+      // the extents stay in double.
+      double radius = 0.0, log_opacity = 0.0;
+      raster::RadiusAndLogOpacity(model.log_radius[i], model.opacity_logit[i], &radius,
+                                  &log_opacity);
       if (!raster::ProjectGaussian<double>(p, radius, log_opacity, vp.fx, vp.fy, vp.cx, vp.cy,
                                            vp.near, vp.far, &sg)) {
         projected_[j] = EmptyRecord(i);

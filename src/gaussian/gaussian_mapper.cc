@@ -8,6 +8,7 @@
 #include <sstream>
 #include <utility>
 
+#include "resident_trainer.h"
 #include "rgbds/core/error.h"
 #include "rgbds/core/logging.h"
 #include "rgbds/gaussian/gaussian_ply.h"
@@ -136,9 +137,13 @@ GaussianMapper::GaussianMapper(const PinholeCamera& camera, const GaussianMapper
       // removes their parents; the mapper itself keeps the size within the budget.
       model_(options_.sh_degree, 2 * options_.densify.max_gaussians),
       optimizer_(options_.adam, model_),
-      rasterizer_(MakeCpuRasterizer(options_.rasterizer)),
       random_(options_.seed) {
   camera_.Check("Gaussian mapper camera");
+  if (ResolveComputeDevice(options_.device) == ComputeDevice::kCuda) {
+    trainer_ = MakeCudaTrainer(options_);
+  } else {
+    rasterizer_ = MakeCpuRasterizer(options_.rasterizer);
+  }
   for (int variant = 0; variant < 4; ++variant) {
     TrainingLossOptions loss = options_.loss;
     loss.use_depth = loss.use_depth && (variant & 1) != 0;
@@ -198,10 +203,8 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
 
   // What the map already explains, seen from this keyframe.
   const bool have_map = model_.size() > 0;
-  if (have_map) {
-    RenderView view{camera, keyframe.T_world_cam.inverse()};
-    rasterizer_->Forward(model_, view, &render_);
-  }
+  if (have_map) RenderModel(RenderView{camera, keyframe.T_world_cam.inverse()}, &render_);
+  SyncToHost();  // seeding (and pruning for room) change the host copy
 
   struct Candidate {
     int u, v;
@@ -241,6 +244,7 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
     candidates.swap(subset);
   }
 
+  ChangedOnHost();
   const std::size_t first = AppendAll(count);
   const double focal = 0.5 * (camera.fx() + camera.fy());
   const float radius_per_metre = static_cast<float>(options_.seeding.radius_scale * stride / focal);
@@ -273,6 +277,12 @@ void GaussianMapper::UpdateKeyframePose(std::uint32_t id, const Pose& T_world_ca
   Keyframe& keyframe = FindKeyframe(id);
   const Pose correction = T_world_cam * keyframe.T_world_cam.inverse();
   keyframe.T_world_cam = T_world_cam;
+  if (trainer_ != nullptr && newest_ != Newest::kHost) {
+    // Move them where they are newest (the device), without copying the model across.
+    trainer_->MoveAnchored(id, correction);
+    newest_ = Newest::kDevice;
+    return;
+  }
   const Eigen::Matrix3d rotation = correction.linear();
   const Eigen::Vector3d translation = correction.translation();
   for (std::size_t i = 0; i < model_.size(); ++i) {
@@ -334,7 +344,11 @@ TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
   const ImagePyramidLevel& level = keyframe.pyramid.level(level_index);
   const RenderView view{level.camera, keyframe.T_world_cam.inverse()};
   TrainingLossTerms terms;
-  if (model_.size() > 0) {
+  if (model_.size() > 0 && trainer_ != nullptr) {
+    SyncToDevice();
+    terms = trainer_->Iterate(keyframe.id, level_index, level, view, iterations_);
+    newest_ = Newest::kDevice;
+  } else if (model_.size() > 0) {
     rasterizer_->Forward(model_, view, &render_);
     const int variant = (level.depth.empty() ? 0 : 1) | (level.semantic.empty() ? 0 : 2);
     terms = losses_[variant]->Evaluate(render_, level.rgb, level.depth, level.semantic,
@@ -350,7 +364,9 @@ TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
   counters_.last_loss = terms;
   counters_.last_level = level_index;
   if (options_.densify.interval > 0 && iterations_ % options_.densify.interval == 0) {
+    SyncToHost();
     DensifyAndPrune();
+    ChangedOnHost();
   }
   counters_.training_seconds += SecondsSince(start);
   return terms;
@@ -495,8 +511,28 @@ void GaussianMapper::CompactAll(const std::vector<bool>& keep) {
 void GaussianMapper::Render(const PinholeCamera& camera, const Pose& T_world_cam,
                             RenderOutput* output) {
   RGBDS_CHECK(IsFinitePose(T_world_cam), "Gaussian mapper: render pose is not finite");
-  const RenderView view{camera, T_world_cam.inverse()};
-  rasterizer_->Forward(model_, view, output);
+  RenderModel(RenderView{camera, T_world_cam.inverse()}, output);
+}
+
+void GaussianMapper::RenderModel(const RenderView& view, RenderOutput* output) {
+  if (trainer_ == nullptr) {
+    rasterizer_->Forward(model_, view, output);
+    return;
+  }
+  SyncToDevice();
+  trainer_->Render(view, output);
+}
+
+void GaussianMapper::SyncToHost() const {
+  if (newest_ != Newest::kDevice) return;
+  trainer_->Download(&model_, &optimizer_, {&gradient_sum_, &visible_count_, &last_visible_});
+  newest_ = Newest::kBoth;
+}
+
+void GaussianMapper::SyncToDevice() {
+  if (trainer_ == nullptr || newest_ != Newest::kHost) return;
+  trainer_->Upload(model_, optimizer_, {&gradient_sum_, &visible_count_, &last_visible_});
+  newest_ = Newest::kBoth;
 }
 
 void GaussianMapper::Export(const std::filesystem::path& folder) const {
@@ -504,6 +540,7 @@ void GaussianMapper::Export(const std::filesystem::path& folder) const {
   std::filesystem::create_directories(folder, error);
   RGBDS_CHECK(!error && std::filesystem::is_directory(folder), "cannot create map folder {} ({})",
               folder.string(), error ? error.message() : "a file of that name exists");
+  SyncToHost();
   WriteGaussianPly(folder / "gaussians.ply", model_);
   WriteSemanticGaussianPly(folder / "gaussians_semantic.ply", model_);
 }
@@ -529,6 +566,7 @@ constexpr std::pair<AdamGroup, int> kAdamSlots[8] = {
 }  // namespace
 
 GaussianTrainingState GaussianMapper::TrainingState() const {
+  SyncToHost();
   GaussianTrainingState state;
   state.iterations = iterations_;
   state.gradient_sum = gradient_sum_;
@@ -584,6 +622,8 @@ void GaussianMapper::RestoreModel(const GaussianModel& model, const GaussianTrai
                   model.sh_dc.size() == 3 * n && model.sh_rest.size() == rest * n &&
                   model.semantic.size() == 3 * n && model.anchor_keyframe.size() == n,
               "Gaussian mapper: the restored model's arrays disagree in size ({} Gaussians)", n);
+  SyncToHost();  // the statistics' sizes must follow the model's on both sides
+  ChangedOnHost();
   std::mt19937_64 random = random_;
   if (state != nullptr) {
     RGBDS_CHECK(state->gradient_sum.size() == n && state->visible_count.size() == n &&

@@ -1,4 +1,5 @@
 // The back-end independent parts of rasterizer.h: option checks and gradient buffers.
+#include "rasterizer_checks.h"
 #include "rgbds/core/error.h"
 #include "rgbds/gaussian/rasterizer.h"
 
@@ -32,6 +33,26 @@ void GaussianGradients::ResetFor(const GaussianModel& model) {
   sh_dc.assign(3 * n, 0.0f);
   sh_rest.assign(3 * rest * n, 0.0f);
   semantic.assign(3 * n, 0.0f);
+}
+
+void CheckModel(const GaussianModel& model) {
+  const std::size_t n = model.size();
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  RGBDS_CHECK(model.position_x.size() == n && model.position_y.size() == n &&
+                  model.position_z.size() == n && model.opacity_logit.size() == n &&
+                  model.sh_dc.size() == 3 * n && model.sh_rest.size() == 3 * rest * n &&
+                  model.semantic.size() == 3 * n,
+              "Gaussian model arrays are inconsistent with its size {} (sh degree {})", n,
+              model.sh_degree());
+  RGBDS_CHECK(n < (std::size_t{1} << 31), "{} Gaussians exceed the rasterizer's 2^31 limit", n);
+}
+
+void CheckGradientImage(const FloatImage& image, int channels, const char* name, int width,
+                        int height) {
+  if (image.empty()) return;
+  RGBDS_CHECK(image.width == width && image.height == height && image.channels == channels,
+              "{} gradient image is {}x{}x{}, expected {}x{}x{} (or empty for zero)", name,
+              image.width, image.height, image.channels, width, height, channels);
 }
 
 }  // namespace rgbds

@@ -5,15 +5,20 @@
 //
 // Everything here is a small inline function on plain scalars and fixed arrays (no std::
 // containers, no allocation, no exceptions) so that a CUDA back-end can reuse it by adding
-// __host__ __device__ to RGBDS_RASTER_FN. Templated on the scalar type: the CPU back-end projects
-// in double (one Gaussian at a time, cheap) and rasterizes in float.
+// __host__ __device__ to RGBDS_RASTER_FN (done when nvcc compiles it). Templated on the scalar
+// type: the CPU back-end projects in double (one Gaussian at a time, cheap) and rasterizes in
+// float.
 
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 
 #ifndef RGBDS_RASTER_FN
+#ifdef __CUDACC__
+#define RGBDS_RASTER_FN __host__ __device__ inline
+#else
 #define RGBDS_RASTER_FN inline
+#endif
 #endif
 
 namespace rgbds::raster {
@@ -30,11 +35,15 @@ inline constexpr float kLogMinAlpha = -5.541263545158426f;
 
 // The real SH basis of 3DGS (degree <= 3), sign convention included.
 inline constexpr double kShC1 = 0.4886025119029199;
-inline constexpr double kShC2[5] = {1.0925484305920792, -1.0925484305920792, 0.31539156525252005,
-                                    -1.0925484305920792, 0.5462742152960396};
-inline constexpr double kShC3[7] = {-0.5900435899266435, 2.890611442640554,   -0.4570457994644658,
-                                    0.3731763325901154,  -0.4570457994644658, 1.445305721320277,
-                                    -0.5900435899266435};
+// One scalar per coefficient rather than arrays: device code may read namespace-scope constexpr
+// scalars but not arrays (the CUDA back-end compiles these functions for the GPU).
+inline constexpr double kShC2_0 = 1.0925484305920792, kShC2_1 = -1.0925484305920792,
+                        kShC2_2 = 0.31539156525252005, kShC2_3 = -1.0925484305920792,
+                        kShC2_4 = 0.5462742152960396;
+inline constexpr double kShC3_0 = -0.5900435899266435, kShC3_1 = 2.890611442640554,
+                        kShC3_2 = -0.4570457994644658, kShC3_3 = 0.3731763325901154,
+                        kShC3_4 = -0.4570457994644658, kShC3_5 = 1.445305721320277,
+                        kShC3_6 = -0.5900435899266435;
 inline constexpr double kShC0d = 0.28209479177387814;
 
 template <typename T>
@@ -42,11 +51,30 @@ RGBDS_RASTER_FN T Sigmoid(T x) {
   return T(1) / (T(1) + std::exp(-x));
 }
 
-// log(sigmoid(l)) = -log(1 + e^-l), written stably for both signs. The CPU back-end evaluates it
-// in float (the record stores it in float; a few ulp of float are far inside the tests' 1e-5).
+// log(sigmoid(l)) = -log(1 + e^-l), written stably for both signs.
 template <typename T>
 RGBDS_RASTER_FN T LogSigmoid(T l) {
   return l >= T(0) ? -std::log1p(std::exp(-l)) : l - std::log1p(std::exp(l));
+}
+
+// The bits of a float and back (std::memcpy on the host, the intrinsics on the device).
+RGBDS_RASTER_FN std::int32_t FloatBits(float value) {
+#ifdef __CUDA_ARCH__
+  return __float_as_int(value);
+#else
+  std::int32_t bits;
+  std::memcpy(&bits, &value, sizeof(bits));
+  return bits;
+#endif
+}
+RGBDS_RASTER_FN float BitsFloat(std::int32_t bits) {
+#ifdef __CUDA_ARCH__
+  return __int_as_float(bits);
+#else
+  float value;
+  std::memcpy(&value, &bits, sizeof(value));
+  return value;
+#endif
 }
 
 // exp(x) for x <= 0 in float, written so that GCC vectorises it inside `omp simd` loops: no libm
@@ -70,12 +98,19 @@ RGBDS_RASTER_FN float FastExp(float x) {
   p = std::fma(p, r, 1.6666665459e-1f);
   p = std::fma(p, r, 5.0000001201e-1f);
   const float er = std::fma(p, r * r, r + 1.0f);
-  std::int32_t bits;
-  std::memcpy(&bits, &shifted, sizeof(bits));
-  bits = (bits - 0x4B400000 + 127) << 23;  // 2^n
-  float scale;
-  std::memcpy(&scale, &bits, sizeof(scale));
-  return er * scale;
+  const std::int32_t bits = (FloatBits(shifted) - 0x4B400000 + 127) << 23;  // 2^n
+  return er * BitsFloat(bits);
+}
+
+// The radius exp(log_radius) and log-opacity ln(sigmoid(opacity_logit)) a back-end projects with:
+// computed in double and rounded to float once, so that they are the correctly rounded float
+// values on every back-end (libm's float exp/log1p and CUDA's differ in the last bit, and a last
+// bit of log_opacity moves the alpha >= 1/255 threshold that decides whether a Gaussian
+// composites at a pixel). Returned widened to double for the double-precision projection.
+RGBDS_RASTER_FN void RadiusAndLogOpacity(float log_radius, float opacity_logit, double* radius,
+                                         double* log_opacity) {
+  *radius = static_cast<float>(std::exp(static_cast<double>(log_radius)));
+  *log_opacity = static_cast<float>(LogSigmoid<double>(static_cast<double>(opacity_logit)));
 }
 
 // log-alpha threshold of a Gaussian: max(ln(1/255), log_opacity - 9/2) (see ScreenGaussian).
@@ -162,19 +197,19 @@ RGBDS_RASTER_FN void ShBasis(int degree, const T dir[3], T basis[16]) {
   basis[3] = T(-kShC1) * x;
   if (degree < 2) return;
   const T xx = x * x, yy = y * y, zz = z * z;
-  basis[4] = T(kShC2[0]) * x * y;
-  basis[5] = T(kShC2[1]) * y * z;
-  basis[6] = T(kShC2[2]) * (T(2) * zz - xx - yy);
-  basis[7] = T(kShC2[3]) * x * z;
-  basis[8] = T(kShC2[4]) * (xx - yy);
+  basis[4] = T(kShC2_0) * x * y;
+  basis[5] = T(kShC2_1) * y * z;
+  basis[6] = T(kShC2_2) * (T(2) * zz - xx - yy);
+  basis[7] = T(kShC2_3) * x * z;
+  basis[8] = T(kShC2_4) * (xx - yy);
   if (degree < 3) return;
-  basis[9] = T(kShC3[0]) * y * (T(3) * xx - yy);
-  basis[10] = T(kShC3[1]) * x * y * z;
-  basis[11] = T(kShC3[2]) * y * (T(4) * zz - xx - yy);
-  basis[12] = T(kShC3[3]) * z * (T(2) * zz - T(3) * xx - T(3) * yy);
-  basis[13] = T(kShC3[4]) * x * (T(4) * zz - xx - yy);
-  basis[14] = T(kShC3[5]) * z * (xx - yy);
-  basis[15] = T(kShC3[6]) * x * (xx - T(3) * yy);
+  basis[9] = T(kShC3_0) * y * (T(3) * xx - yy);
+  basis[10] = T(kShC3_1) * x * y * z;
+  basis[11] = T(kShC3_2) * y * (T(4) * zz - xx - yy);
+  basis[12] = T(kShC3_3) * z * (T(2) * zz - T(3) * xx - T(3) * yy);
+  basis[13] = T(kShC3_4) * x * (T(4) * zz - xx - yy);
+  basis[14] = T(kShC3_5) * z * (xx - yy);
+  basis[15] = T(kShC3_6) * x * (xx - T(3) * yy);
 }
 
 // d(sum_k weight_k Y_k) / d(dir), treating dir's components as independent (the normalisation is
@@ -189,46 +224,46 @@ RGBDS_RASTER_FN void ShBasisVjp(int degree, const T dir[3], const T weight[16], 
     gx += T(-kShC1) * weight[3];
   }
   if (degree >= 2) {
-    gx += T(kShC2[0]) * y * weight[4];
-    gy += T(kShC2[0]) * x * weight[4];
-    gy += T(kShC2[1]) * z * weight[5];
-    gz += T(kShC2[1]) * y * weight[5];
-    gx += T(kShC2[2]) * T(-2) * x * weight[6];
-    gy += T(kShC2[2]) * T(-2) * y * weight[6];
-    gz += T(kShC2[2]) * T(4) * z * weight[6];
-    gx += T(kShC2[3]) * z * weight[7];
-    gz += T(kShC2[3]) * x * weight[7];
-    gx += T(kShC2[4]) * T(2) * x * weight[8];
-    gy += T(kShC2[4]) * T(-2) * y * weight[8];
+    gx += T(kShC2_0) * y * weight[4];
+    gy += T(kShC2_0) * x * weight[4];
+    gy += T(kShC2_1) * z * weight[5];
+    gz += T(kShC2_1) * y * weight[5];
+    gx += T(kShC2_2) * T(-2) * x * weight[6];
+    gy += T(kShC2_2) * T(-2) * y * weight[6];
+    gz += T(kShC2_2) * T(4) * z * weight[6];
+    gx += T(kShC2_3) * z * weight[7];
+    gz += T(kShC2_3) * x * weight[7];
+    gx += T(kShC2_4) * T(2) * x * weight[8];
+    gy += T(kShC2_4) * T(-2) * y * weight[8];
   }
   if (degree >= 3) {
     const T xx = x * x, yy = y * y, zz = z * z;
     // Y9 = c y (3xx - yy)
-    gx += T(kShC3[0]) * T(6) * x * y * weight[9];
-    gy += T(kShC3[0]) * (T(3) * xx - T(3) * yy) * weight[9];
+    gx += T(kShC3_0) * T(6) * x * y * weight[9];
+    gy += T(kShC3_0) * (T(3) * xx - T(3) * yy) * weight[9];
     // Y10 = c x y z
-    gx += T(kShC3[1]) * y * z * weight[10];
-    gy += T(kShC3[1]) * x * z * weight[10];
-    gz += T(kShC3[1]) * x * y * weight[10];
+    gx += T(kShC3_1) * y * z * weight[10];
+    gy += T(kShC3_1) * x * z * weight[10];
+    gz += T(kShC3_1) * x * y * weight[10];
     // Y11 = c y (4zz - xx - yy)
-    gx += T(kShC3[2]) * T(-2) * x * y * weight[11];
-    gy += T(kShC3[2]) * (T(4) * zz - xx - T(3) * yy) * weight[11];
-    gz += T(kShC3[2]) * T(8) * y * z * weight[11];
+    gx += T(kShC3_2) * T(-2) * x * y * weight[11];
+    gy += T(kShC3_2) * (T(4) * zz - xx - T(3) * yy) * weight[11];
+    gz += T(kShC3_2) * T(8) * y * z * weight[11];
     // Y12 = c z (2zz - 3xx - 3yy)
-    gx += T(kShC3[3]) * T(-6) * x * z * weight[12];
-    gy += T(kShC3[3]) * T(-6) * y * z * weight[12];
-    gz += T(kShC3[3]) * (T(6) * zz - T(3) * xx - T(3) * yy) * weight[12];
+    gx += T(kShC3_3) * T(-6) * x * z * weight[12];
+    gy += T(kShC3_3) * T(-6) * y * z * weight[12];
+    gz += T(kShC3_3) * (T(6) * zz - T(3) * xx - T(3) * yy) * weight[12];
     // Y13 = c x (4zz - xx - yy)
-    gx += T(kShC3[4]) * (T(4) * zz - T(3) * xx - yy) * weight[13];
-    gy += T(kShC3[4]) * T(-2) * x * y * weight[13];
-    gz += T(kShC3[4]) * T(8) * x * z * weight[13];
+    gx += T(kShC3_4) * (T(4) * zz - T(3) * xx - yy) * weight[13];
+    gy += T(kShC3_4) * T(-2) * x * y * weight[13];
+    gz += T(kShC3_4) * T(8) * x * z * weight[13];
     // Y14 = c z (xx - yy)
-    gx += T(kShC3[5]) * T(2) * x * z * weight[14];
-    gy += T(kShC3[5]) * T(-2) * y * z * weight[14];
-    gz += T(kShC3[5]) * (xx - yy) * weight[14];
+    gx += T(kShC3_5) * T(2) * x * z * weight[14];
+    gy += T(kShC3_5) * T(-2) * y * z * weight[14];
+    gz += T(kShC3_5) * (xx - yy) * weight[14];
     // Y15 = c x (xx - 3yy)
-    gx += T(kShC3[6]) * (T(3) * xx - T(3) * yy) * weight[15];
-    gy += T(kShC3[6]) * T(-6) * x * y * weight[15];
+    gx += T(kShC3_6) * (T(3) * xx - T(3) * yy) * weight[15];
+    gy += T(kShC3_6) * T(-6) * x * y * weight[15];
   }
   d_dir[0] = gx;
   d_dir[1] = gy;

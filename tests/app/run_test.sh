@@ -63,9 +63,13 @@ printf 'XXXX' | dd of="$work/broken_map/sparse.bin" bs=1 seek=200 conv=notrunc 2
 expect_error "run --load-map of a corrupted map" "sparse.bin" \
   "$binary" run --config "$settings" --dataset "$data" --out "$work/broken_run" \
   --load-map "$work/broken_map" "${budget[@]}"
-expect_error "run --device cuda without CUDA" "--device cuda" \
-  "$binary" run --config "$settings" --dataset "$data" --out "$work/cuda_run" --device cuda
-expect_error "run --device of an unknown kind" "expected cpu or cuda" \
+# Without a usable GPU (no CUDA back-end, or no device), --device cuda is refused before any work.
+if "$binary" devices | grep -q '^auto selects   cpu'; then
+  expect_error "run --device cuda without CUDA" "--device cuda" \
+    "$binary" run --config "$settings" --dataset "$data" --out "$work/cuda_run" --device cuda
+  [ ! -e "$work/cuda_run" ] || fail "run --device cuda without CUDA created its output folder"
+fi
+expect_error "run --device of an unknown kind" "expected auto, cpu or cuda" \
   "$binary" run --config "$settings" --dataset "$data" --out "$work/cuda_run" --device tpu
 
 # SIGINT half-way through a --realtime run (4 s of frames): exit status 130, a consistent folder

@@ -23,3 +23,13 @@ rgbds_test(rgbds_gaussian_mapper_tests
 rgbds_test(rgbds_gaussian_map_io_tests
   SOURCES gaussian_map_io_test.cc
   DEPS rgbds_gaussian)
+# The CUDA back-end against the CPU one (built wherever nvcc is; every test skips without a GPU).
+if(RGBDS_CUDA)
+  rgbds_test(rgbds_gaussian_cuda_tests
+    SOURCES
+      cuda/cuda_rasterizer_test.cc reference_renderer.cc
+      cuda/cuda_loss_test.cc
+      cuda/cuda_optimizer_test.cc
+      cuda/cuda_trainer_test.cc
+    DEPS rgbds_gaussian rgbds_gaussian_cuda rgbds_synth rgbds_eval)
+endif()

@@ -14,12 +14,15 @@
 #include "rgbds/core/pose.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/gaussian/adam.h"
+#include "rgbds/gaussian/compute_device.h"
 #include "rgbds/gaussian/gaussian_model.h"
 #include "rgbds/gaussian/image_pyramid.h"
 #include "rgbds/gaussian/losses.h"
 #include "rgbds/gaussian/rasterizer.h"
 
 namespace rgbds {
+
+class ResidentTrainer;
 
 // Which keyframe and pyramid level each training iteration uses (multi-level pyramid training).
 //
@@ -89,6 +92,9 @@ struct GaussianMapperOptions {
   RasterizerOptions rasterizer;
   std::uint64_t seed = 1;  // keyframe sampling and split draws
   int threads = 0;         // OpenMP threads of every stage (0 = OpenMP's default)
+  // Where training and rendering run: kCuda keeps the model, the optimiser and the keyframe
+  // images on the GPU across iterations (kAuto: CUDA where it can be used, see compute_device.h).
+  ComputeDevice device = ComputeDevice::kCpu;
 
   // The mapping defaults with the settings' Gaussian.* keys applied.
   static GaussianMapperOptions FromSettings(const GaussianOptions& settings);
@@ -152,6 +158,10 @@ class GaussianMapper {
 
   const PinholeCamera& camera() const { return camera_; }
   const GaussianMapperOptions& options() const { return options_; }
+  // The device it runs on (options().device resolved: kCpu or kCuda).
+  ComputeDevice device() const {
+    return trainer_ != nullptr ? ComputeDevice::kCuda : ComputeDevice::kCpu;
+  }
 
   // Adds keyframe `id` (unique; any number) at camera-to-world pose T_world_cam, builds its
   // pyramids and seeds Gaussians where the map does not yet explain its view. Returns the number
@@ -185,7 +195,11 @@ class GaussianMapper {
   // Writes gaussians.ply and gaussians_semantic.ply into `folder` (created if missing).
   void Export(const std::filesystem::path& folder) const;
 
-  const GaussianModel& model() const { return model_; }
+  // The model (on CUDA, copied back from the device first when training changed it there).
+  const GaussianModel& model() const {
+    SyncToHost();
+    return model_;
+  }
   GaussianMapperStats stats() const;
 
   // --- Saving and restoring (gaussian_map_io.h) ---
@@ -227,6 +241,7 @@ class GaussianMapper {
   int LevelFor(const Keyframe& keyframe) const;
   TrainingLossTerms TrainOn(Keyframe& keyframe, int level);
   std::size_t Seed(const Keyframe& keyframe);
+  void RenderModel(const RenderView& view, RenderOutput* output);
   void AccumulateDensifyStatistics(const RenderView& view);
   void DensifyAndPrune();
   // Removes the `count` least opaque Gaussians (making room under the budget).
@@ -235,11 +250,25 @@ class GaussianMapper {
   std::size_t AppendAll(std::size_t count);
   void CompactAll(const std::vector<bool>& keep);
 
+  // With a resident trainer (CUDA) the model, the optimiser and the statistics exist twice; these
+  // bring the stale side up to date. Host code that changes them calls SyncToHost() first and
+  // ChangedOnHost() after; the trainer's changes mark the device side newer.
+  enum class Newest { kBoth, kHost, kDevice };
+  void SyncToHost() const;
+  void SyncToDevice();
+  void ChangedOnHost() {
+    if (trainer_ != nullptr) newest_ = Newest::kHost;
+  }
+
   PinholeCamera camera_;
   GaussianMapperOptions options_;
-  GaussianModel model_;
-  AdamOptimizer optimizer_;
+  // Mutable: the host copies of what a resident trainer may hold newer; const readers
+  // (model(), Export, TrainingState) refresh them.
+  mutable GaussianModel model_;
+  mutable AdamOptimizer optimizer_;
   std::unique_ptr<Rasterizer> rasterizer_;
+  std::unique_ptr<ResidentTrainer> trainer_;  // null on the CPU
+  mutable Newest newest_ = Newest::kBoth;
   // The loss with the terms a keyframe's images allow: index bit 0 = depth, bit 1 = semantic
   // (each also subject to options_.loss).
   std::array<std::unique_ptr<TrainingLoss>, 4> losses_;
@@ -248,9 +277,9 @@ class GaussianMapper {
   std::mt19937_64 random_;
 
   // Per-Gaussian densification statistics, rows like the model's.
-  std::vector<float> gradient_sum_;  // sum of view-space gradient norms while visible
-  std::vector<std::uint32_t> visible_count_;
-  std::vector<long long> last_visible_;  // iteration it was last visible (creation counts)
+  mutable std::vector<float> gradient_sum_;  // sum of view-space gradient norms while visible
+  mutable std::vector<std::uint32_t> visible_count_;
+  mutable std::vector<long long> last_visible_;  // iteration it was last visible (creation counts)
 
   // Reused buffers.
   RenderOutput render_;

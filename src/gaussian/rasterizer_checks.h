@@ -1,0 +1,17 @@
+#pragma once
+
+// Input checks every rasterizer back-end applies (rasterizer_interface.cc).
+
+#include "rgbds/gaussian/float_image.h"
+#include "rgbds/gaussian/gaussian_model.h"
+
+namespace rgbds {
+
+// Throws rgbds::Error when the model's arrays disagree with its size and SH degree, or it holds
+// 2^31 Gaussians or more.
+void CheckModel(const GaussianModel& model);
+// Throws rgbds::Error when a non-empty gradient image is not channels x width x height.
+void CheckGradientImage(const FloatImage& image, int channels, const char* name, int width,
+                        int height);
+
+}  // namespace rgbds

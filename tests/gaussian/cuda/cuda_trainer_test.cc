@@ -1,0 +1,212 @@
+// GaussianMapper with the model resident on the GPU (GaussianMapperOptions::device = kCuda)
+// against the same mapper on the CPU: the same loss at the first iteration, the same quality after
+// training on a synthetic sequence (within 0.2 dB PSNR), and the host and device copies kept
+// consistent across the operations that move the model between them (seeding, densification,
+// pose updates, export, restore).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cuda_test_support.h"
+#include "rgbds/eval/image_metrics.h"
+#include "rgbds/gaussian/gaussian_mapper.h"
+#include "rgbds/gaussian/render_images.h"
+#include "rgbds/io/dataset.h"
+#include "rgbds/synth/synthetic_sequence.h"
+
+namespace rgbds {
+namespace {
+
+struct Sequence {
+  std::unique_ptr<Dataset> dataset;
+  std::vector<FrameData> keyframes;
+};
+
+// Every 4th frame of a small synthetic sequence, with its ground-truth pose.
+Sequence MakeSequence(const std::filesystem::path& folder, int width, int height) {
+  std::filesystem::remove_all(folder);
+  SyntheticOptions synthetic;
+  synthetic.frames = 40;
+  synthetic.width = width;
+  synthetic.height = height;
+  synthetic.threads = 2;
+  GenerateSyntheticSequence(folder, synthetic);
+  Sequence sequence;
+  sequence.dataset = OpenDataset(folder);
+  for (std::size_t index = 0; index < sequence.dataset->size(); index += 4) {
+    sequence.keyframes.push_back(sequence.dataset->Load(index));
+  }
+  return sequence;
+}
+
+ImagePyramidInput Images(const FrameData& frame) {
+  return ImagePyramidInput{frame.rgb, frame.depth, frame.semantic_rgb, frame.semantic_ids};
+}
+
+GaussianMapperOptions Options(ComputeDevice device) {
+  GaussianMapperOptions options;
+  options.threads = 2;
+  options.seeding.stride = 2;
+  options.densify.interval = 50;
+  options.device = device;
+  return options;
+}
+
+// Mean PSNR of the renders at the keyframes' poses against their images.
+double MeanPsnr(GaussianMapper& mapper, const Sequence& sequence) {
+  double sum = 0.0;
+  RenderOutput render;
+  for (const FrameData& frame : sequence.keyframes) {
+    mapper.Render(sequence.dataset->camera(), *frame.T_world_cam, &render);
+    sum += ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+  }
+  return sum / static_cast<double>(sequence.keyframes.size());
+}
+
+void MapSequence(GaussianMapper& mapper, const Sequence& sequence, int iterations_per_keyframe) {
+  for (std::size_t k = 0; k < sequence.keyframes.size(); ++k) {
+    const FrameData& frame = sequence.keyframes[k];
+    mapper.AddKeyframe(static_cast<std::uint32_t>(k), *frame.T_world_cam, Images(frame));
+    mapper.Train(iterations_per_keyframe);
+  }
+}
+
+TEST(CudaTrainer, TrainsToTheQualityOfTheCpuMapper) {
+  RGBDS_REQUIRE_CUDA_DEVICE();
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "rgbds_cuda_trainer_quality";
+  const Sequence sequence = MakeSequence(folder, 160, 120);
+  GaussianMapper cpu(sequence.dataset->camera(), Options(ComputeDevice::kCpu));
+  GaussianMapper cuda(sequence.dataset->camera(), Options(ComputeDevice::kCuda));
+  EXPECT_EQ(cpu.device(), ComputeDevice::kCpu);
+  EXPECT_EQ(cuda.device(), ComputeDevice::kCuda);
+
+  // The first iteration: the same seeds, the same render, the same loss.
+  const FrameData& first = sequence.keyframes.front();
+  EXPECT_EQ(cpu.AddKeyframe(100, *first.T_world_cam, Images(first)),
+            cuda.AddKeyframe(100, *first.T_world_cam, Images(first)));
+  for (int level = 2; level >= 0; --level) {
+    const TrainingLossTerms cpu_terms = cpu.StepOn(100, level);
+    const TrainingLossTerms cuda_terms = cuda.StepOn(100, level);
+    EXPECT_NEAR(cuda_terms.total, cpu_terms.total, 1e-4 * cpu_terms.total) << "level " << level;
+    EXPECT_NEAR(cuda_terms.rgb_ssim, cpu_terms.rgb_ssim, 1e-4) << "level " << level;
+    EXPECT_NEAR(cuda_terms.depth, cpu_terms.depth, 1e-4 * cpu_terms.depth + 1e-7);
+    EXPECT_NEAR(cuda_terms.semantic, cpu_terms.semantic, 1e-4 * cpu_terms.semantic + 1e-7);
+  }
+
+  MapSequence(cpu, sequence, 40);
+  MapSequence(cuda, sequence, 40);
+  cpu.Train(300);
+  cuda.Train(300);
+  const double cpu_psnr = MeanPsnr(cpu, sequence);
+  const double cuda_psnr = MeanPsnr(cuda, sequence);
+  std::printf("CUDA trainer: keyframe PSNR %.3f dB (CPU %.3f dB), %zu Gaussians (CPU %zu)\n",
+              cuda_psnr, cpu_psnr, cuda.stats().gaussians, cpu.stats().gaussians);
+  RecordProperty("cuda_psnr", std::to_string(cuda_psnr));
+  RecordProperty("cpu_psnr", std::to_string(cpu_psnr));
+  EXPECT_NEAR(cuda_psnr, cpu_psnr, 0.2);
+  EXPECT_GT(cuda_psnr, 20.0);  // and it learnt the scene (the CPU reaches ~26 dB here)
+  const double count_ratio =
+      static_cast<double>(cuda.stats().gaussians) / static_cast<double>(cpu.stats().gaussians);
+  EXPECT_NEAR(count_ratio, 1.0, 0.05);
+  std::filesystem::remove_all(folder);
+}
+
+// The host copy (model(), Export, TrainingState) always shows what the device trains, and host
+// changes (seeding, a restore) reach the device before it trains again.
+TEST(CudaTrainer, KeepsTheHostAndDeviceCopiesConsistent) {
+  RGBDS_REQUIRE_CUDA_DEVICE();
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "rgbds_cuda_trainer_copies";
+  const Sequence sequence = MakeSequence(folder, 80, 60);
+  GaussianMapper cuda(sequence.dataset->camera(), Options(ComputeDevice::kCuda));
+  MapSequence(cuda, sequence, 30);  // with densification every 50 iterations
+
+  // The downloaded model renders (on the CPU) what the device renders.
+  const GaussianModel downloaded = cuda.model();
+  ASSERT_EQ(downloaded.size(), cuda.stats().gaussians);
+  std::unique_ptr<Rasterizer> cpu_rasterizer = MakeCpuRasterizer(cuda.options().rasterizer);
+  const FrameData& frame = sequence.keyframes[3];
+  const RenderView view{sequence.dataset->camera(), frame.T_world_cam->inverse()};
+  RenderOutput on_device, on_host;
+  cuda.Render(view.camera, *frame.T_world_cam, &on_device);
+  cpu_rasterizer->Forward(downloaded, view, &on_host);
+  double largest = 0.0;
+  for (std::size_t k = 0; k < on_host.rgb.data.size(); ++k) {
+    largest = std::max(largest, std::abs(double{on_device.rgb.data[k]} - on_host.rgb.data[k]));
+  }
+  EXPECT_LE(largest, 1e-4);
+
+  // A pose update on the device moves exactly the anchored Gaussians, as the CPU rule does.
+  const Pose old_pose = cuda.KeyframePose(2);
+  const Pose new_pose =
+      MakePose(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY())),
+               Eigen::Vector3d(0.03, -0.02, 0.01)) *
+      old_pose;
+  cuda.UpdateKeyframePose(2, new_pose);
+  const GaussianModel moved = cuda.model();
+  const Pose correction = new_pose * old_pose.inverse();
+  std::size_t anchored = 0;
+  for (std::size_t i = 0; i < moved.size(); ++i) {
+    const Eigen::Vector3d before(downloaded.position_x[i], downloaded.position_y[i],
+                                 downloaded.position_z[i]);
+    const Eigen::Vector3d expected =
+        downloaded.anchor_keyframe[i] == 2 ? Eigen::Vector3d(correction * before) : before;
+    anchored += downloaded.anchor_keyframe[i] == 2 ? 1 : 0;
+    ASSERT_NEAR(moved.position_x[i], expected.x(), 1e-6) << i;
+    ASSERT_NEAR(moved.position_y[i], expected.y(), 1e-6) << i;
+    ASSERT_NEAR(moved.position_z[i], expected.z(), 1e-6) << i;
+  }
+  EXPECT_GT(anchored, 0u);
+
+  // Training after the host changed the model (a restore) starts from the restored model.
+  const GaussianTrainingState state = cuda.TrainingState();
+  EXPECT_EQ(state.gradient_sum.size(), moved.size());
+  EXPECT_EQ(state.first_moment[0].size(), moved.size());
+  GaussianMapper restored(sequence.dataset->camera(), Options(ComputeDevice::kCuda));
+  for (const GaussianKeyframeState& keyframe : cuda.KeyframeStates()) {
+    restored.RestoreKeyframe(keyframe, Images(sequence.keyframes[keyframe.id]));
+  }
+  restored.RestoreModel(moved, &state);
+  RenderOutput restored_render;
+  restored.Render(view.camera, *frame.T_world_cam, &restored_render);
+  cuda.Render(view.camera, *frame.T_world_cam, &on_device);
+  EXPECT_EQ(restored_render.rgb.data, on_device.rgb.data);
+  const double before = restored.StepOn(3, 0).total;
+  restored.Train(50);
+  EXPECT_LT(restored.StepOn(3, 0).total, before);
+  std::filesystem::remove_all(folder);
+}
+
+// The mapper's own fitting check on the device: training recovers a keyframe's image.
+TEST(CudaTrainer, FitsAKeyframe) {
+  RGBDS_REQUIRE_CUDA_DEVICE();
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() / "rgbds_cuda_trainer_fit";
+  const Sequence sequence = MakeSequence(folder, 80, 60);
+  GaussianMapperOptions options = Options(ComputeDevice::kCuda);
+  options.densify.interval = 0;
+  GaussianMapper cuda(sequence.dataset->camera(), options);
+  const FrameData& frame = sequence.keyframes.front();
+  cuda.AddKeyframe(0, *frame.T_world_cam, Images(frame));
+  RenderOutput render;
+  cuda.Render(sequence.dataset->camera(), *frame.T_world_cam, &render);
+  const double psnr_before = ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+  const double loss_first = cuda.StepOn(0, 0).total;
+  cuda.Train(300);
+  const double loss_last = cuda.StepOn(0, 0).total;
+  cuda.Render(sequence.dataset->camera(), *frame.T_world_cam, &render);
+  const double psnr_after = ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+  std::printf("CUDA fit: PSNR %.2f -> %.2f dB, loss %.4f -> %.4f\n", psnr_before, psnr_after,
+              loss_first, loss_last);
+  EXPECT_LT(loss_last, 0.3 * loss_first);
+  EXPECT_GT(psnr_after, psnr_before + 4.0);
+  std::filesystem::remove_all(folder);
+}
+
+}  // namespace
+}  // namespace rgbds

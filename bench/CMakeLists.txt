@@ -47,8 +47,12 @@ rgbds_target_defaults(rgbds_place_recognition)
 # The CUDA back-end against the CPU one (tools/gpu_check.sh runs it on a GPU machine).
 if(RGBDS_CUDA)
   add_executable(rgbds_cuda_benchmark cuda_benchmark.cc)
-  target_link_libraries(rgbds_cuda_benchmark PRIVATE rgbds_gaussian rgbds_gaussian_cuda
-                        CLI11::CLI11 nlohmann_json::nlohmann_json)
+  # Only the libraries it uses (tools/gpu_bundle.sh carries them; see tests/gaussian's note on
+  # libfmt's position).
+  target_link_libraries(rgbds_cuda_benchmark PRIVATE -Wl,--no-as-needed
+                        $<TARGET_LINKER_FILE:fmt::fmt> -Wl,--as-needed rgbds_gaussian
+                        rgbds_gaussian_cuda CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_options(rgbds_cuda_benchmark PRIVATE -Wl,--as-needed)
   target_include_directories(rgbds_cuda_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/gaussian)
   rgbds_target_defaults(rgbds_cuda_benchmark)
 endif()

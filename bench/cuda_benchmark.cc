@@ -6,7 +6,12 @@
 //     images and gradients on every call);
 //   - cpu: the CPU back-end's forward + backward on the same scene;
 //   - iteration: one full training iteration of GaussianMapper on the device (render, loss,
-//     backward, statistics, Adam) on a 1200x680 keyframe of the same scene.
+//     backward, statistics, Adam) on a 1200x680 keyframe of the same scene;
+//   - mapping: GaussianMapper on the device at the default settings (a keyframe every 5 frames, 50
+//     iterations per keyframe, 1000 final iterations, seeding stride 1, 3 pyramid levels) over a
+//     150-frame path through the room: frames / mapping seconds, as `map` reports its frames/s.
+// The scene is tests/support/rendered_room.h: Gaussians on the walls of a room (radius 1-3 cm),
+// seen from inside.
 // Prints one line per figure and, with --json FILE, writes them for tools/gpu_check.sh.
 //
 //   build/bench/rgbds_cuda_benchmark [--gaussians 300000] [--width 1200] [--height 680]
@@ -18,7 +23,6 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
-#include <random>
 #include <vector>
 
 #include "cuda/cuda_runtime.h"
@@ -27,6 +31,8 @@
 #include "rgbds/gaussian/compute_device.h"
 #include "rgbds/gaussian/gaussian_mapper.h"
 #include "rgbds/gaussian/rasterizer.h"
+// The room scene and its rendered keyframes are shared with the CUDA tests.
+#include "../tests/support/rendered_room.h"
 
 namespace rgbds {
 namespace {
@@ -35,33 +41,6 @@ using Clock = std::chrono::steady_clock;
 
 double MillisecondsSince(Clock::time_point start) {
   return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
-
-// Gaussians on three slanted walls 1.5-5 m in front of the camera, filling the view; screen
-// sigma 1-4 px at 1200x680, opacity 0.3-0.95, colours and semantics random.
-GaussianModel MakeScene(std::size_t count, const PinholeCamera& camera, std::uint32_t seed) {
-  std::mt19937 random(seed);
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  GaussianModel model(0, count);
-  model.Append(count);
-  for (std::size_t i = 0; i < count; ++i) {
-    const double u = unit(random) * camera.width(), v = unit(random) * camera.height();
-    const int wall = static_cast<int>(i % 3);
-    const double z = 1.5 + wall * 1.5 + 0.5 * u / camera.width() + 0.2 * unit(random);
-    const double x = (u - camera.cx()) * z / camera.fx(), y = (v - camera.cy()) * z / camera.fy();
-    model.position_x[i] = static_cast<float>(x);
-    model.position_y[i] = static_cast<float>(y);
-    model.position_z[i] = static_cast<float>(z);
-    const double sigma_px = 1.0 + 3.0 * unit(random);
-    model.log_radius[i] = static_cast<float>(std::log(sigma_px * z / camera.fx()));
-    const double opacity = 0.3 + 0.65 * unit(random);
-    model.opacity_logit[i] = static_cast<float>(std::log(opacity / (1.0 - opacity)));
-    for (int c = 0; c < 3; ++c) {
-      model.sh_dc[3 * i + c] = static_cast<float>((unit(random) - 0.5) / kShC0);
-      model.semantic[3 * i + c] = static_cast<float>(unit(random));
-    }
-  }
-  return model;
 }
 
 RenderOutputGradients MakeOutputGradients(int width, int height) {
@@ -99,13 +78,16 @@ Timing Time(int repeats, Function&& function) {
 int Main(int argc, char** argv) {
   CLI::App app{"CUDA back-end benchmark: rasterizer forward + backward against the CPU"};
   std::size_t gaussians = 300000;
-  int width = 1200, height = 680, repeats = 50, cpu_repeats = 3;
+  int width = 1200, height = 680, repeats = 50, cpu_repeats = 3, mapping_frames = 150;
   std::string json_path;
   app.add_option("--gaussians", gaussians, "Gaussians in the scene")->capture_default_str();
   app.add_option("--width", width, "Image width")->capture_default_str();
   app.add_option("--height", height, "Image height")->capture_default_str();
   app.add_option("--repeats", repeats, "Timed CUDA repetitions")->capture_default_str();
   app.add_option("--cpu-repeats", cpu_repeats, "Timed CPU repetitions (0: skip the CPU)")
+      ->capture_default_str();
+  app.add_option("--mapping-frames", mapping_frames,
+                 "Frames of the mapping measurement (0: skip it)")
       ->capture_default_str();
   app.add_option("--json", json_path, "Write the figures to this JSON file");
   CLI11_PARSE(app, argc, argv);
@@ -115,8 +97,8 @@ int Main(int argc, char** argv) {
   }
   const PinholeCamera camera(width, height, 0.8 * width, 0.8 * width, 0.5 * width - 0.5,
                              0.5 * height - 0.5);
-  const GaussianModel model = MakeScene(gaussians, camera, 1);
-  const RenderView view{camera, Pose::Identity()};
+  const GaussianModel model = test::MakeRoomModel(gaussians, 1);
+  const RenderView view{camera, test::RoomPose(0).inverse()};
   const RasterizerOptions options;
   nlohmann::json figures = {{"device", CudaDeviceDescription()},
                             {"gaussians", gaussians},
@@ -191,25 +173,14 @@ int Main(int argc, char** argv) {
 
   // A full training iteration on the device, on a keyframe rendered from the scene itself.
   {
-    cv::Mat rgb(height, width, CV_32FC3), depth(height, width, CV_32FC1),
-        semantic(height, width, CV_32FC3);
-    cuda_rasterizer->Forward(model, view, &output);
-    for (int y = 0; y < height; ++y) {
-      for (int x = 0; x < width; ++x) {
-        for (int c = 0; c < 3; ++c) {
-          rgb.at<cv::Vec3f>(y, x)[c] = std::clamp(output.rgb.at(c, y, x), 0.0f, 1.0f);
-          semantic.at<cv::Vec3f>(y, x)[c] = std::clamp(output.semantic.at(c, y, x), 0.0f, 1.0f);
-        }
-        const float alpha = output.alpha.at(0, y, x);
-        depth.at<float>(y, x) = alpha > 0.5f ? output.depth.at(0, y, x) / alpha : 0.0f;
-      }
-    }
+    const test::RenderedFrame frame =
+        test::RenderRoom(model, camera, test::RoomPose(0), *cuda_rasterizer);
     GaussianMapperOptions mapper_options;
     mapper_options.device = ComputeDevice::kCuda;
     mapper_options.densify.interval = 0;
     mapper_options.densify.max_gaussians = std::max<std::size_t>(gaussians, 1);
     GaussianMapper mapper(camera, mapper_options);
-    mapper.AddKeyframe(0, Pose::Identity(), ImagePyramidInput{rgb, depth, semantic, {}});
+    mapper.AddKeyframe(0, frame.T_world_cam, frame.images);
     mapper.RestoreModel(model);  // the benchmark's scene, not the seeds
     const Timing iteration = Time(repeats, [&] { mapper.StepOn(0, 0); });
     fmt::print(
@@ -217,6 +188,34 @@ int Main(int argc, char** argv) {
         "{:.3f} ms ({:.0f} it/s)\n",
         width, height, iteration.median_ms, 1000.0 / iteration.median_ms);
     figures["iteration_ms"] = iteration.median_ms;
+  }
+
+  // Mapping a sequence at the default settings.
+  if (mapping_frames > 0) {
+    const GaussianOptions defaults;
+    GaussianMapperOptions mapper_options = GaussianMapperOptions::FromSettings(defaults);
+    mapper_options.device = ComputeDevice::kCuda;
+    GaussianMapper mapper(camera, mapper_options);
+    const Clock::time_point start = Clock::now();
+    for (int k = 0; k < mapping_frames; k += defaults.keyframe_every) {
+      const test::RenderedFrame frame =
+          test::RenderRoom(model, camera, test::RoomPose(k), *cuda_rasterizer);
+      mapper.AddKeyframe(static_cast<std::uint32_t>(k), frame.T_world_cam, frame.images);
+      mapper.Train(defaults.iterations_per_keyframe);
+    }
+    mapper.Train(defaults.final_iterations);
+    const GaussianMapperStats stats = mapper.stats();
+    const double seconds = stats.training_seconds;
+    fmt::print(
+        "mapping {} frames at {}x{} (default settings): {} keyframes, {} iterations, {} "
+        "Gaussians, {:.2f} s of mapping ({:.1f} s wall with the keyframes' rendering): "
+        "{:.1f} frames/s, {:.0f} it/s\n",
+        mapping_frames, width, height, stats.keyframes, stats.iterations, stats.gaussians, seconds,
+        MillisecondsSince(start) / 1000.0, mapping_frames / seconds,
+        static_cast<double>(stats.iterations) / seconds);
+    figures["mapping_frames_per_second"] = mapping_frames / seconds;
+    figures["mapping_iterations_per_second"] = static_cast<double>(stats.iterations) / seconds;
+    figures["mapping_gaussians"] = stats.gaussians;
   }
 
   if (!json_path.empty()) {

@@ -9,9 +9,17 @@
 #
 #   tools/gpu_check.sh OUTDIR          (RGBDS_GPU_BUILD_DIR: build folder, default build-gpu;
 #                                       RGBDS_CUDA_ARCH: architectures, default native)
+#   tools/gpu_check.sh --bundle DIR OUTDIR
+#       uses the binaries and libraries of tools/gpu_bundle.sh instead of building (for a GPU
+#       machine without the Debian packages); the map and run checks are then skipped.
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-out=${1:?usage: tools/gpu_check.sh OUTDIR}
+bundle=""
+if [[ "${1:-}" == --bundle ]]; then
+  bundle=$(cd "${2:?usage: tools/gpu_check.sh --bundle DIR OUTDIR}" && pwd)
+  shift 2
+fi
+out=${1:?usage: tools/gpu_check.sh [--bundle DIR] OUTDIR}
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 build=${RGBDS_GPU_BUILD_DIR:-$root/build-gpu}
@@ -41,27 +49,44 @@ else
   note "gpu: nvidia-smi not found"
 fi
 
-check build bash -c "cmake -S '$root' -B '$build' -DCMAKE_BUILD_TYPE=Release -DRGBDS_WITH_CUDA=ON \
-  -DCMAKE_CUDA_ARCHITECTURES='$arch' && cmake --build '$build' -j $jobs --target rgbds_slam \
-  rgbds_gaussian_cuda_tests rgbds_cuda_benchmark"
-if [[ ! -x "$build/rgbds_slam" ]]; then
-  note "the build failed: nothing else can run"
-  exit 1
+if [[ -n "$bundle" ]]; then
+  note "bundle: $(head -n 1 "$bundle/README.txt")"
+  export LD_LIBRARY_PATH=$bundle/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
+  tests=$bundle/bin/rgbds_gaussian_cuda_tests
+  benchmark=$bundle/bin/rgbds_cuda_benchmark
+else
+  check build bash -c "cmake -S '$root' -B '$build' -DCMAKE_BUILD_TYPE=Release \
+    -DRGBDS_WITH_CUDA=ON -DCMAKE_CUDA_ARCHITECTURES='$arch' && cmake --build '$build' -j $jobs \
+    --target rgbds_slam rgbds_gaussian_cuda_tests rgbds_cuda_benchmark"
+  if [[ ! -x "$build/rgbds_slam" ]]; then
+    note "the build failed: nothing else can run"
+    exit 1
+  fi
+  "$build/rgbds_slam" devices | sed 's/^/devices: /' | tee -a "$summary"
+  tests=$build/tests/gaussian/rgbds_gaussian_cuda_tests
+  benchmark=$build/bench/rgbds_cuda_benchmark
 fi
-"$build/rgbds_slam" devices | sed 's/^/devices: /' | tee -a "$summary"
 
-check gpu_tests "$build/tests/gaussian/rgbds_gaussian_cuda_tests" \
-  --gtest_output="xml:$out/gpu_tests.xml"
-grep -E '^\[  (PASSED|FAILED|SKIPPED) \]|^\[==========\]|CUDA trainer|CUDA fit' "$out/gpu_tests.log" |
+check gpu_tests "$tests" --gtest_output="xml:$out/gpu_tests.xml"
+grep -E '^\[  (PASSED|FAILED)  \]|^\[==========\]|^\[  SKIPPED \] [0-9]+ test|CUDA trainer|CUDA fit' \
+  "$out/gpu_tests.log" | sort -u |
   sed 's/^/gpu_tests: /' | tee -a "$summary"
 
-check benchmark "$build/bench/rgbds_cuda_benchmark" --json "$out/benchmark.json"
+check benchmark "$benchmark" --json "$out/benchmark.json"
 sed 's/^/benchmark: /' "$out/benchmark.log" | tee -a "$summary"
+
+if [[ -n "$bundle" ]]; then
+  note "SKIP map and run checks: the bundle has no rgbds_slam (build from source for them)"
+  note "gpu_check: $failures failure(s)"
+  exit $((failures > 0 ? 1 : 0))
+fi
 
 # Mapping speed at the paper's resolution, at the default iteration budget.
 big=$out/synth_1200
 check synth_1200 "$build/rgbds_slam" synth --out "$big" --frames 150 --width 1200 --height 680
-check map_1200_cuda "$build/rgbds_slam" map --config "$big/settings.yaml" --dataset "$big" \
+# The default budget: without the main job's lighter seeding and refinement that synth writes.
+grep -v -E '^Gaussian\.(seedStride|finalIterations):' "$big/settings.yaml" >"$big/default.yaml"
+check map_1200_cuda "$build/rgbds_slam" map --config "$big/default.yaml" --dataset "$big" \
   --out "$out/map_1200_cuda" --poses gt --device cuda
 grep -E '^map: ' "$out/map_1200_cuda.log" | sed 's/^/map 1200x680 cuda: /' | tee -a "$summary"
 

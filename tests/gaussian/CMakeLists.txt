@@ -31,5 +31,12 @@ if(RGBDS_CUDA)
       cuda/cuda_loss_test.cc
       cuda/cuda_optimizer_test.cc
       cuda/cuda_trainer_test.cc
-    DEPS rgbds_gaussian rgbds_gaussian_cuda rgbds_synth rgbds_eval)
+    DEPS -Wl,--no-as-needed $<TARGET_LINKER_FILE:fmt::fmt> -Wl,--as-needed rgbds_gaussian
+         rgbds_gaussian_cuda)
+  # Only the libraries it really uses: tools/gpu_bundle.sh carries them to a GPU machine that has
+  # none of the Debian packages (image codecs and dataset readers stay out of this binary).
+  # libfmt comes first on the line: otherwise the linker takes fmt's inline symbols from the first
+  # archive member that defines them (an OpenImageIO user in rgbds_io, through OIIO's header-only
+  # fmt) and with it OpenImageIO.
+  target_link_options(rgbds_gaussian_cuda_tests PRIVATE -Wl,--as-needed)
 endif()

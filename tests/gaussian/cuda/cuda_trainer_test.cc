@@ -1,50 +1,38 @@
 // GaussianMapper with the model resident on the GPU (GaussianMapperOptions::device = kCuda)
 // against the same mapper on the CPU: the same loss at the first iteration, the same quality after
-// training on a synthetic sequence (within 0.2 dB PSNR), and the host and device copies kept
-// consistent across the operations that move the model between them (seeding, densification,
-// pose updates, export, restore).
+// training on keyframes rendered from a synthetic room (within 0.2 dB PSNR), and the host and
+// device copies kept consistent across the operations that move the model between them (seeding,
+// densification, pose updates, export, restore).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <memory>
 
+#include "../../support/rendered_room.h"
 #include "cuda_test_support.h"
-#include "rgbds/eval/image_metrics.h"
 #include "rgbds/gaussian/gaussian_mapper.h"
-#include "rgbds/gaussian/render_images.h"
-#include "rgbds/io/dataset.h"
-#include "rgbds/synth/synthetic_sequence.h"
 
 namespace rgbds {
 namespace {
 
 struct Sequence {
-  std::unique_ptr<Dataset> dataset;
-  std::vector<FrameData> keyframes;
+  PinholeCamera camera;
+  std::vector<test::RenderedFrame> keyframes;
 };
 
-// Every 4th frame of a small synthetic sequence, with its ground-truth pose.
-Sequence MakeSequence(const std::filesystem::path& folder, int width, int height) {
-  std::filesystem::remove_all(folder);
-  SyntheticOptions synthetic;
-  synthetic.frames = 40;
-  synthetic.width = width;
-  synthetic.height = height;
-  synthetic.threads = 2;
-  GenerateSyntheticSequence(folder, synthetic);
-  Sequence sequence;
-  sequence.dataset = OpenDataset(folder);
-  for (std::size_t index = 0; index < sequence.dataset->size(); index += 4) {
-    sequence.keyframes.push_back(sequence.dataset->Load(index));
+// Ten keyframes (every 4th frame of the room's path) rendered from a room of 60k Gaussians.
+Sequence MakeSequence(int width, int height) {
+  const PinholeCamera camera(width, height, 0.8 * width, 0.8 * width, 0.5 * width - 0.5,
+                             0.5 * height - 0.5);
+  const GaussianModel room = test::MakeRoomModel(60000, 7);
+  std::unique_ptr<Rasterizer> rasterizer = MakeCpuRasterizer();
+  Sequence sequence{camera, {}};
+  for (int k = 0; k < 40; k += 4) {
+    sequence.keyframes.push_back(test::RenderRoom(room, camera, test::RoomPose(k), *rasterizer));
   }
   return sequence;
-}
-
-ImagePyramidInput Images(const FrameData& frame) {
-  return ImagePyramidInput{frame.rgb, frame.depth, frame.semantic_rgb, frame.semantic_ids};
 }
 
 GaussianMapperOptions Options(ComputeDevice device) {
@@ -60,35 +48,33 @@ GaussianMapperOptions Options(ComputeDevice device) {
 double MeanPsnr(GaussianMapper& mapper, const Sequence& sequence) {
   double sum = 0.0;
   RenderOutput render;
-  for (const FrameData& frame : sequence.keyframes) {
-    mapper.Render(sequence.dataset->camera(), *frame.T_world_cam, &render);
-    sum += ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+  for (const test::RenderedFrame& frame : sequence.keyframes) {
+    mapper.Render(sequence.camera, frame.T_world_cam, &render);
+    sum += test::RoomPsnr(render.rgb, frame.images.rgb);
   }
   return sum / static_cast<double>(sequence.keyframes.size());
 }
 
 void MapSequence(GaussianMapper& mapper, const Sequence& sequence, int iterations_per_keyframe) {
   for (std::size_t k = 0; k < sequence.keyframes.size(); ++k) {
-    const FrameData& frame = sequence.keyframes[k];
-    mapper.AddKeyframe(static_cast<std::uint32_t>(k), *frame.T_world_cam, Images(frame));
+    const test::RenderedFrame& frame = sequence.keyframes[k];
+    mapper.AddKeyframe(static_cast<std::uint32_t>(k), frame.T_world_cam, frame.images);
     mapper.Train(iterations_per_keyframe);
   }
 }
 
 TEST(CudaTrainer, TrainsToTheQualityOfTheCpuMapper) {
   RGBDS_REQUIRE_CUDA_DEVICE();
-  const std::filesystem::path folder =
-      std::filesystem::temp_directory_path() / "rgbds_cuda_trainer_quality";
-  const Sequence sequence = MakeSequence(folder, 160, 120);
-  GaussianMapper cpu(sequence.dataset->camera(), Options(ComputeDevice::kCpu));
-  GaussianMapper cuda(sequence.dataset->camera(), Options(ComputeDevice::kCuda));
+  const Sequence sequence = MakeSequence(160, 120);
+  GaussianMapper cpu(sequence.camera, Options(ComputeDevice::kCpu));
+  GaussianMapper cuda(sequence.camera, Options(ComputeDevice::kCuda));
   EXPECT_EQ(cpu.device(), ComputeDevice::kCpu);
   EXPECT_EQ(cuda.device(), ComputeDevice::kCuda);
 
   // The first iteration: the same seeds, the same render, the same loss.
-  const FrameData& first = sequence.keyframes.front();
-  EXPECT_EQ(cpu.AddKeyframe(100, *first.T_world_cam, Images(first)),
-            cuda.AddKeyframe(100, *first.T_world_cam, Images(first)));
+  const test::RenderedFrame& first = sequence.keyframes.front();
+  EXPECT_EQ(cpu.AddKeyframe(100, first.T_world_cam, first.images),
+            cuda.AddKeyframe(100, first.T_world_cam, first.images));
   for (int level = 2; level >= 0; --level) {
     const TrainingLossTerms cpu_terms = cpu.StepOn(100, level);
     const TrainingLossTerms cuda_terms = cuda.StepOn(100, level);
@@ -109,31 +95,28 @@ TEST(CudaTrainer, TrainsToTheQualityOfTheCpuMapper) {
   RecordProperty("cuda_psnr", std::to_string(cuda_psnr));
   RecordProperty("cpu_psnr", std::to_string(cpu_psnr));
   EXPECT_NEAR(cuda_psnr, cpu_psnr, 0.2);
-  EXPECT_GT(cuda_psnr, 20.0);  // and it learnt the scene (the CPU reaches ~26 dB here)
+  EXPECT_GT(cuda_psnr, 28.0);  // and it learnt the scene (the CPU mapper: 33.35 dB, measured)
   const double count_ratio =
       static_cast<double>(cuda.stats().gaussians) / static_cast<double>(cpu.stats().gaussians);
   EXPECT_NEAR(count_ratio, 1.0, 0.05);
-  std::filesystem::remove_all(folder);
 }
 
 // The host copy (model(), Export, TrainingState) always shows what the device trains, and host
 // changes (seeding, a restore) reach the device before it trains again.
 TEST(CudaTrainer, KeepsTheHostAndDeviceCopiesConsistent) {
   RGBDS_REQUIRE_CUDA_DEVICE();
-  const std::filesystem::path folder =
-      std::filesystem::temp_directory_path() / "rgbds_cuda_trainer_copies";
-  const Sequence sequence = MakeSequence(folder, 80, 60);
-  GaussianMapper cuda(sequence.dataset->camera(), Options(ComputeDevice::kCuda));
+  const Sequence sequence = MakeSequence(80, 60);
+  GaussianMapper cuda(sequence.camera, Options(ComputeDevice::kCuda));
   MapSequence(cuda, sequence, 30);  // with densification every 50 iterations
 
   // The downloaded model renders (on the CPU) what the device renders.
   const GaussianModel downloaded = cuda.model();
   ASSERT_EQ(downloaded.size(), cuda.stats().gaussians);
   std::unique_ptr<Rasterizer> cpu_rasterizer = MakeCpuRasterizer(cuda.options().rasterizer);
-  const FrameData& frame = sequence.keyframes[3];
-  const RenderView view{sequence.dataset->camera(), frame.T_world_cam->inverse()};
+  const test::RenderedFrame& frame = sequence.keyframes[3];
+  const RenderView view{sequence.camera, frame.T_world_cam.inverse()};
   RenderOutput on_device, on_host;
-  cuda.Render(view.camera, *frame.T_world_cam, &on_device);
+  cuda.Render(view.camera, frame.T_world_cam, &on_device);
   cpu_rasterizer->Forward(downloaded, view, &on_host);
   double largest = 0.0;
   for (std::size_t k = 0; k < on_host.rgb.data.size(); ++k) {
@@ -167,45 +150,41 @@ TEST(CudaTrainer, KeepsTheHostAndDeviceCopiesConsistent) {
   const GaussianTrainingState state = cuda.TrainingState();
   EXPECT_EQ(state.gradient_sum.size(), moved.size());
   EXPECT_EQ(state.first_moment[0].size(), moved.size());
-  GaussianMapper restored(sequence.dataset->camera(), Options(ComputeDevice::kCuda));
+  GaussianMapper restored(sequence.camera, Options(ComputeDevice::kCuda));
   for (const GaussianKeyframeState& keyframe : cuda.KeyframeStates()) {
-    restored.RestoreKeyframe(keyframe, Images(sequence.keyframes[keyframe.id]));
+    restored.RestoreKeyframe(keyframe, sequence.keyframes[keyframe.id].images);
   }
   restored.RestoreModel(moved, &state);
   RenderOutput restored_render;
-  restored.Render(view.camera, *frame.T_world_cam, &restored_render);
-  cuda.Render(view.camera, *frame.T_world_cam, &on_device);
+  restored.Render(view.camera, frame.T_world_cam, &restored_render);
+  cuda.Render(view.camera, frame.T_world_cam, &on_device);
   EXPECT_EQ(restored_render.rgb.data, on_device.rgb.data);
   const double before = restored.StepOn(3, 0).total;
   restored.Train(50);
   EXPECT_LT(restored.StepOn(3, 0).total, before);
-  std::filesystem::remove_all(folder);
 }
 
 // The mapper's own fitting check on the device: training recovers a keyframe's image.
 TEST(CudaTrainer, FitsAKeyframe) {
   RGBDS_REQUIRE_CUDA_DEVICE();
-  const std::filesystem::path folder =
-      std::filesystem::temp_directory_path() / "rgbds_cuda_trainer_fit";
-  const Sequence sequence = MakeSequence(folder, 80, 60);
+  const Sequence sequence = MakeSequence(80, 60);
   GaussianMapperOptions options = Options(ComputeDevice::kCuda);
   options.densify.interval = 0;
-  GaussianMapper cuda(sequence.dataset->camera(), options);
-  const FrameData& frame = sequence.keyframes.front();
-  cuda.AddKeyframe(0, *frame.T_world_cam, Images(frame));
+  GaussianMapper cuda(sequence.camera, options);
+  const test::RenderedFrame& frame = sequence.keyframes.front();
+  cuda.AddKeyframe(0, frame.T_world_cam, frame.images);
   RenderOutput render;
-  cuda.Render(sequence.dataset->camera(), *frame.T_world_cam, &render);
-  const double psnr_before = ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+  cuda.Render(sequence.camera, frame.T_world_cam, &render);
+  const double psnr_before = test::RoomPsnr(render.rgb, frame.images.rgb);
   const double loss_first = cuda.StepOn(0, 0).total;
   cuda.Train(300);
   const double loss_last = cuda.StepOn(0, 0).total;
-  cuda.Render(sequence.dataset->camera(), *frame.T_world_cam, &render);
-  const double psnr_after = ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+  cuda.Render(sequence.camera, frame.T_world_cam, &render);
+  const double psnr_after = test::RoomPsnr(render.rgb, frame.images.rgb);
   std::printf("CUDA fit: PSNR %.2f -> %.2f dB, loss %.4f -> %.4f\n", psnr_before, psnr_after,
               loss_first, loss_last);
   EXPECT_LT(loss_last, 0.3 * loss_first);
   EXPECT_GT(psnr_after, psnr_before + 4.0);
-  std::filesystem::remove_all(folder);
 }
 
 }  // namespace

@@ -43,8 +43,9 @@ bool CudaBackendBuilt() { return false; }
 int CudaDeviceCount() { return 0; }
 std::string CudaDeviceDescription() { return {}; }
 std::string CudaUnavailableReason() {
-  return "this build has no CUDA back-end (nvcc was not found when it was configured; rebuild "
-         "with the CUDA toolkit installed, or -DRGBDS_WITH_CUDA=ON to insist)";
+  return "this build has no CUDA back-end (it was configured without nvcc, or with "
+         "-DRGBDS_WITH_CUDA=OFF; reconfigure with the CUDA toolkit installed and "
+         "-DRGBDS_WITH_CUDA=ON)";
 }
 std::unique_ptr<Rasterizer> MakeCudaRasterizer(const RasterizerOptions&) {
   ThrowError("--device cuda: {}", CudaUnavailableReason());

@@ -481,7 +481,8 @@ int RunRun(const RunArguments& arguments) {
                                      {"frames_read", frames_read},
                                      {"frames_in_sequence", frames},
                                      {"frames_dropped", frames_dropped},
-                                     {"frames_tracked", result.frames.size() - lost}};
+                                     {"frames_tracked", result.frames.size() - lost},
+                                     {"device", DeviceDescription(device)}};
       EvaluateAndPrint(RunFolder::Read(out_dir), *dataset, *evaluation_options, {{"run", status}});
     }
   }

@@ -36,6 +36,12 @@ for file in trajectory.txt keyframes.txt points.ply gaussians.ply gaussians_sema
 done
 [ "$(poses "$run/trajectory.txt")" -eq 40 ] || fail "trajectory.txt does not hold 40 poses"
 grep -q '"interrupted": false' "$run/metrics.json" || fail "metrics.json: no run status"
+# --device auto (the default) says where it mapped.
+if "$binary" devices | grep -q '^auto selects   cpu'; then
+  grep -q '"device": "cpu"' "$run/metrics.json" || fail "metrics.json: run.device is not cpu"
+else
+  grep -q '"device": "cuda' "$run/metrics.json" || fail "metrics.json: run.device is not cuda"
+fi
 grep -q '"mapping_timeline"' "$run/timing.json" || fail "timing.json: no mapping timeline"
 grep -q "^run: 40 frames read, 40 tracked, 0 not tracked" "$work/run.txt" ||
   fail "run summary: not every frame tracked: $(grep '^run: 40' "$work/run.txt")"

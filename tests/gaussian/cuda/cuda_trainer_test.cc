@@ -159,8 +159,10 @@ TEST(CudaTrainer, KeepsTheHostAndDeviceCopiesConsistent) {
   restored.Render(view.camera, frame.T_world_cam, &restored_render);
   cuda.Render(view.camera, frame.T_world_cam, &on_device);
   EXPECT_EQ(restored_render.rgb.data, on_device.rgb.data);
+  // And it trains there: twenty steps on one keyframe lower that keyframe's loss (no densify
+  // pass falls among them: the restored count is 300, the interval 50).
   const double before = restored.StepOn(3, 0).total;
-  restored.Train(50);
+  for (int step = 0; step < 18; ++step) restored.StepOn(3, 0);
   EXPECT_LT(restored.StepOn(3, 0).total, before);
 }
 

@@ -138,6 +138,12 @@ ComputeDevice ResolveDeviceArgument(const std::string& device) {
               "--device is '{}', expected auto, cpu or cuda", device);
   const ComputeDevice resolved = ResolveComputeDevice(ParseComputeDevice(device));
   spdlog::info("Gaussian mapping on {}", DeviceDescription(resolved));
+  if (resolved == ComputeDevice::kCuda) {
+    // Until tools/gpu_check.sh has passed on a GPU (README, "The CUDA back-end").
+    spdlog::warn(
+        "the CUDA back-end is experimental: it has not yet been validated on a GPU; use "
+        "--device cpu for the tested path");
+  }
   return resolved;
 }
 

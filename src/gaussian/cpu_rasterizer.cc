@@ -396,13 +396,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
   RGBDS_CHECK(forward_model_ == &model && forward_size_ == model.size() &&
                   grid_.width == view.camera.width() && grid_.height == view.camera.height(),
               "Rasterizer::Backward must follow Forward() of the same model and view");
-  const std::size_t n = model.size();
-  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
-  RGBDS_CHECK(gradients->position_x.size() == n && gradients->position_y.size() == n &&
-                  gradients->position_z.size() == n && gradients->log_radius.size() == n &&
-                  gradients->opacity_logit.size() == n && gradients->sh_dc.size() == 3 * n &&
-                  gradients->sh_rest.size() == 3 * rest * n && gradients->semantic.size() == 3 * n,
-              "Gaussian gradients are not sized for the model of {} Gaussians (call ResetFor)", n);
+  CheckGradients(model, *gradients);
   const int width = grid_.width, height = grid_.height;
   CheckGradientImage(output_gradients.rgb, 3, "rgb", width, height);
   CheckGradientImage(output_gradients.depth, 1, "depth", width, height);

@@ -45,6 +45,7 @@ class CudaRasterizer final : public Rasterizer {
                     state_.width() == view.camera.width() &&
                     state_.height() == view.camera.height(),
                 "Rasterizer::Backward must follow Forward() of the same model and view");
+    CheckGradients(model, *gradients);
     const int width = state_.width(), height = state_.height();
     CheckGradientImage(output_gradients.rgb, 3, "rgb", width, height);
     CheckGradientImage(output_gradients.depth, 1, "depth", width, height);

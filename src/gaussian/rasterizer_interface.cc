@@ -47,6 +47,16 @@ void CheckModel(const GaussianModel& model) {
   RGBDS_CHECK(n < (std::size_t{1} << 31), "{} Gaussians exceed the rasterizer's 2^31 limit", n);
 }
 
+void CheckGradients(const GaussianModel& model, const GaussianGradients& gradients) {
+  const std::size_t n = model.size();
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  RGBDS_CHECK(gradients.position_x.size() == n && gradients.position_y.size() == n &&
+                  gradients.position_z.size() == n && gradients.log_radius.size() == n &&
+                  gradients.opacity_logit.size() == n && gradients.sh_dc.size() == 3 * n &&
+                  gradients.sh_rest.size() == 3 * rest * n && gradients.semantic.size() == 3 * n,
+              "Gaussian gradients are not sized for the model of {} Gaussians (call ResetFor)", n);
+}
+
 void CheckGradientImage(const FloatImage& image, int channels, const char* name, int width,
                         int height) {
   if (image.empty()) return;

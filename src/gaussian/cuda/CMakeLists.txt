@@ -13,7 +13,8 @@ target_include_directories(rgbds_gaussian_cuda
 target_link_libraries(rgbds_gaussian_cuda PUBLIC CUDA::cudart_static PRIVATE rgbds_core)
 rgbds_target_defaults(rgbds_gaussian_cuda)
 rgbds_cuda_defaults(rgbds_gaussian_cuda)
-# The tile kernels must make the CPU back-end's compositing decisions bit for bit (the same
-# fma sequence and FastExp): no contraction of a * b + c into other fmas than the written ones.
+# The rasterizer kernels compute every decision-relevant expression with the explicit fma calls
+# the CPU back-end also writes (GCC may contract the CPU's other expressions, nvcc would contract
+# the kernels' differently): no contraction here, so the only fused operations are the written ones.
 set_source_files_properties(raster_forward.cu raster_backward.cu raster_project.cu
                             PROPERTIES COMPILE_OPTIONS --fmad=false)

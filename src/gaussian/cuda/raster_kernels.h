@@ -53,10 +53,15 @@ struct ProjectedRecord {
   float a, b;            // -1 / (2 sigma^2)
   float log_opacity;
   float depth;
-  float colour[3];                // SH colour at the view direction, clamped at 0
-  float semantic[3];              // the model's semantic colour
-  std::int32_t row_min, row_max;  // image rows of its pixel rectangle; row_min > row_max: empty
+  float colour[3];    // SH colour at the view direction, clamped at 0
+  float semantic[3];  // the model's semantic colour
+  // Its pixel rectangle (ScreenExtent), inclusive; row_min > row_max: empty. Stored so that binning
+  // and both tile kernels use the projection's rectangle rather than recomputing it.
+  std::int32_t row_min, row_max;
+  std::int32_t column_min, column_max;
 };
+
+static_assert(sizeof(ProjectedRecord) == 64, "ProjectedRecord is a 64-byte record");
 
 // Per Gaussian, the screen-space sums the backward tile kernel accumulates (atomics), which
 // ChainToParameters turns into parameter gradients.

@@ -59,6 +59,8 @@ __global__ void ProjectKernel(DeviceModelView model, RasterView view,
     if (device::RecordRect(g, view.width, view.height, &rect)) {
       g.row_min = rect.y0;
       g.row_max = rect.y1;
+      g.column_min = rect.x0;
+      g.column_max = rect.x1;
       touched = static_cast<std::uint32_t>((rect.y1 / kCudaTileSize - rect.y0 / kCudaTileSize + 1) *
                                            (rect.x1 / kCudaTileSize - rect.x0 / kCudaTileSize + 1));
     }
@@ -70,19 +72,18 @@ __global__ void ProjectKernel(DeviceModelView model, RasterView view,
 
 __global__ void DuplicateKernel(int count, const ProjectedRecord* records,  // [N]
                                 const std::uint32_t* tile_offsets,          // [N] inclusive
-                                int width, int height, int tiles_x,
+                                int tiles_x,
                                 std::uint64_t* keys,      // [pairs]
                                 std::uint32_t* values) {  // [pairs]
   const int i = blockIdx.x * blockDim.x + threadIdx.x;
   if (i >= count) return;
   std::uint32_t slot = i == 0 ? 0u : tile_offsets[i - 1];
   if (slot == tile_offsets[i]) return;  // touches no tile
+  // The rectangle ProjectKernel counted the tiles of (stored, so the count and the pairs agree).
   const ProjectedRecord g = records[i];
-  raster::PixelRect rect;
-  device::RecordRect(g, width, height, &rect);
   const std::uint64_t depth_bits = static_cast<std::uint32_t>(raster::FloatBits(g.depth));
-  for (int ty = rect.y0 / kCudaTileSize; ty <= rect.y1 / kCudaTileSize; ++ty) {
-    for (int tx = rect.x0 / kCudaTileSize; tx <= rect.x1 / kCudaTileSize; ++tx) {
+  for (int ty = g.row_min / kCudaTileSize; ty <= g.row_max / kCudaTileSize; ++ty) {
+    for (int tx = g.column_min / kCudaTileSize; tx <= g.column_max / kCudaTileSize; ++tx) {
       keys[slot] = (static_cast<std::uint64_t>(ty * tiles_x + tx) << 32) | depth_bits;
       values[slot] = static_cast<std::uint32_t>(i);
       ++slot;
@@ -159,8 +160,7 @@ void RasterizerState::ProjectAndBin(const DeviceModelView& model, const RasterVi
   values_.Resize(counts_.pairs);
   sorted_values_.Resize(counts_.pairs);
   DuplicateKernel<<<device::DivideUp(n, kBlock), kBlock>>>(n, records_.data(), tile_offsets_.data(),
-                                                           width_, height_, tiles_x_, keys_.data(),
-                                                           values_.data());
+                                                           tiles_x_, keys_.data(), values_.data());
   CheckLaunch("DuplicateKernel");
   const int pairs = static_cast<int>(counts_.pairs);
   const int end_bit = 32 + BitsFor(tiles);

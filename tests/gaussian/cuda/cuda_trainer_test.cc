@@ -166,27 +166,48 @@ TEST(CudaTrainer, KeepsTheHostAndDeviceCopiesConsistent) {
   EXPECT_LT(restored.StepOn(3, 0).total, before);
 }
 
-// The mapper's own fitting check on the device: training recovers a keyframe's image.
-TEST(CudaTrainer, FitsAKeyframe) {
+struct Fit {
+  double psnr_before = 0.0, psnr_after = 0.0, loss_first = 0.0, loss_last = 0.0;
+};
+
+// 300 iterations on one keyframe (densification off), from its seeds.
+Fit FitKeyframe(ComputeDevice device, const Sequence& sequence) {
+  GaussianMapperOptions options = Options(device);
+  options.densify.interval = 0;
+  GaussianMapper mapper(sequence.camera, options);
+  const test::RenderedFrame& frame = sequence.keyframes.front();
+  mapper.AddKeyframe(0, frame.T_world_cam, frame.images);
+  Fit fit;
+  RenderOutput render;
+  mapper.Render(sequence.camera, frame.T_world_cam, &render);
+  fit.psnr_before = test::RoomPsnr(render.rgb, frame.images.rgb);
+  fit.loss_first = mapper.StepOn(0, 0).total;
+  mapper.Train(300);
+  fit.loss_last = mapper.StepOn(0, 0).total;
+  mapper.Render(sequence.camera, frame.T_world_cam, &render);
+  fit.psnr_after = test::RoomPsnr(render.rgb, frame.images.rgb);
+  return fit;
+}
+
+// The fitting check on the device, against the same fit on the CPU. (The room's texture is finer
+// than a pixel at 80x60, so without densification the PSNR gain is small: measured on the CPU,
+// 17.80 -> 18.87 dB while the loss falls from 0.90 to 0.23; a CPU emulation of the CUDA kernels
+// gave 17.80 -> 18.84 dB, loss 0.90 -> 0.23.)
+TEST(CudaTrainer, FitsAKeyframeAsTheCpuMapperDoes) {
   RGBDS_REQUIRE_CUDA_DEVICE();
   const Sequence sequence = MakeSequence(80, 60);
-  GaussianMapperOptions options = Options(ComputeDevice::kCuda);
-  options.densify.interval = 0;
-  GaussianMapper cuda(sequence.camera, options);
-  const test::RenderedFrame& frame = sequence.keyframes.front();
-  cuda.AddKeyframe(0, frame.T_world_cam, frame.images);
-  RenderOutput render;
-  cuda.Render(sequence.camera, frame.T_world_cam, &render);
-  const double psnr_before = test::RoomPsnr(render.rgb, frame.images.rgb);
-  const double loss_first = cuda.StepOn(0, 0).total;
-  cuda.Train(300);
-  const double loss_last = cuda.StepOn(0, 0).total;
-  cuda.Render(sequence.camera, frame.T_world_cam, &render);
-  const double psnr_after = test::RoomPsnr(render.rgb, frame.images.rgb);
-  std::printf("CUDA fit: PSNR %.2f -> %.2f dB, loss %.4f -> %.4f\n", psnr_before, psnr_after,
-              loss_first, loss_last);
-  EXPECT_LT(loss_last, 0.3 * loss_first);
-  EXPECT_GT(psnr_after, psnr_before + 4.0);
+  const Fit cpu = FitKeyframe(ComputeDevice::kCpu, sequence);
+  const Fit cuda = FitKeyframe(ComputeDevice::kCuda, sequence);
+  std::printf(
+      "CUDA fit: PSNR %.2f -> %.2f dB, loss %.4f -> %.4f (CPU: %.2f -> %.2f dB, %.4f -> "
+      "%.4f)\n",
+      cuda.psnr_before, cuda.psnr_after, cuda.loss_first, cuda.loss_last, cpu.psnr_before,
+      cpu.psnr_after, cpu.loss_first, cpu.loss_last);
+  EXPECT_NEAR(cuda.psnr_before, cpu.psnr_before, 1e-3);  // the same seeds render alike
+  EXPECT_LT(cuda.loss_last, 0.3 * cuda.loss_first);
+  EXPECT_GT(cuda.psnr_after, cuda.psnr_before + 0.8);
+  EXPECT_NEAR(cuda.loss_last, cpu.loss_last, 0.02 * cpu.loss_last);
+  EXPECT_NEAR(cuda.psnr_after, cpu.psnr_after, 0.2);
 }
 
 }  // namespace

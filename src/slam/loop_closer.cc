@@ -301,10 +301,11 @@ bool LoopCloser::Verify(KeyFrame* keyframe, const std::vector<Candidate>& candid
     if (!entry.consistent) {
       // Confirmation by the query's best neighbours: moved by the same correction, each must
       // see the loop side's local map as well.
-      const Pose C = T_cam_world.inverse() * keyframe->T_cam_world;
       int confirmed = 0;
       {
         const Map::ReadLock lock = map_->LockForReading();
+        // Under the lock: local BA (and the tests' drift injection) move the query's pose.
+        const Pose C = T_cam_world.inverse() * keyframe->T_cam_world;
         for (KeyFrame* neighbour :
              keyframe->BestCovisibles(static_cast<std::size_t>(options_.immediate_confirmations))) {
           if (neighbour->bad) continue;

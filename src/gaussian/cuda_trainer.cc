@@ -2,6 +2,7 @@
 // gradients, Adam's moments, the densification statistics and every keyframe image it has trained
 // on live in device memory; one iteration launches the rasterizer, loss, statistics and Adam
 // kernels and reads back only the loss terms and the rasterizer's pair count.
+#include <array>
 #include <map>
 #include <memory>
 #include <utility>

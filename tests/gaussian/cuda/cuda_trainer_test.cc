@@ -84,20 +84,39 @@ TEST(CudaTrainer, TrainsToTheQualityOfTheCpuMapper) {
     EXPECT_NEAR(cuda_terms.semantic, cpu_terms.semantic, 1e-4 * cpu_terms.semantic + 1e-7);
   }
 
-  MapSequence(cpu, sequence, 40);
-  MapSequence(cuda, sequence, 40);
-  cpu.Train(300);
-  cuda.Train(300);
-  const double cpu_psnr = MeanPsnr(cpu, sequence);
-  const double cuda_psnr = MeanPsnr(cuda, sequence);
-  std::printf("CUDA trainer: keyframe PSNR %.3f dB (CPU %.3f dB), %zu Gaussians (CPU %zu)\n",
-              cuda_psnr, cpu_psnr, cuda.stats().gaussians, cpu.stats().gaussians);
+  // Then the whole sequence. One run's PSNR moves by up to ~0.15 dB with float rounding alone (on
+  // the CPU: FMA contraction on or off; CUDA: the order of the gradient atomics, measured in a CPU
+  // emulation of the kernels) and by ~0.4 dB with the sampler's seed, so the 0.2 dB comparison is
+  // made on the mean over three seeds, each mapped on both back-ends.
+  double cpu_psnr = 0.0, cuda_psnr = 0.0, cpu_count = 0.0, cuda_count = 0.0;
+  constexpr int kSeeds = 3;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    GaussianMapperOptions cpu_options = Options(ComputeDevice::kCpu);
+    GaussianMapperOptions cuda_options = Options(ComputeDevice::kCuda);
+    cpu_options.seed = cuda_options.seed = static_cast<std::uint64_t>(seed);
+    GaussianMapper cpu_run(sequence.camera, cpu_options);
+    GaussianMapper cuda_run(sequence.camera, cuda_options);
+    MapSequence(cpu_run, sequence, 40);
+    MapSequence(cuda_run, sequence, 40);
+    cpu_run.Train(300);
+    cuda_run.Train(300);
+    const double cpu_seed_psnr = MeanPsnr(cpu_run, sequence);
+    const double cuda_seed_psnr = MeanPsnr(cuda_run, sequence);
+    std::printf(
+        "CUDA trainer, seed %d: keyframe PSNR %.3f dB (CPU %.3f dB), %zu Gaussians (CPU "
+        "%zu)\n",
+        seed, cuda_seed_psnr, cpu_seed_psnr, cuda_run.stats().gaussians, cpu_run.stats().gaussians);
+    cpu_psnr += cpu_seed_psnr / kSeeds;
+    cuda_psnr += cuda_seed_psnr / kSeeds;
+    cpu_count += static_cast<double>(cpu_run.stats().gaussians) / kSeeds;
+    cuda_count += static_cast<double>(cuda_run.stats().gaussians) / kSeeds;
+  }
+  std::printf("CUDA trainer: mean keyframe PSNR %.3f dB (CPU %.3f dB)\n", cuda_psnr, cpu_psnr);
   RecordProperty("cuda_psnr", std::to_string(cuda_psnr));
   RecordProperty("cpu_psnr", std::to_string(cpu_psnr));
   EXPECT_NEAR(cuda_psnr, cpu_psnr, 0.2);
-  EXPECT_GT(cuda_psnr, 28.0);  // and it learnt the scene (the CPU mapper: 33.35 dB, measured)
-  const double count_ratio =
-      static_cast<double>(cuda.stats().gaussians) / static_cast<double>(cpu.stats().gaussians);
+  EXPECT_GT(cuda_psnr, 28.0);  // and it learnt the scene (the CPU mapper: 33.35 dB, seed 1)
+  const double count_ratio = cuda_count / cpu_count;
   EXPECT_NEAR(count_ratio, 1.0, 0.05);
 }
 

@@ -260,14 +260,13 @@ TEST(CudaRasterizer, BackwardAddsIntoTheGradientsAndChecksItsInputs) {
   cuda->Backward(scene.model, scene.view, out, output_gradients, &gradients);
   const GaussianGradients once = gradients;
   cuda->Backward(scene.model, scene.view, out, output_gradients, &gradients);
-  // The two passes add the same terms in another (atomic) order: equal to float rounding of the
-  // largest sums, so the bound is relative to the array's largest gradient, not to each element.
   double largest = 0.0;
-  for (float value : once.position_x) largest = std::max(largest, std::abs(double{value}));
-  ASSERT_GT(largest, 0.0) << "the scene should have position gradients";
   for (std::size_t k = 0; k < once.position_x.size(); ++k) {
-    EXPECT_NEAR(gradients.position_x[k], 2.0f * once.position_x[k], 1e-5 * largest);
+    largest = std::max(largest, std::abs(double{once.position_x[k]}));
+    EXPECT_NEAR(gradients.position_x[k], 2.0f * once.position_x[k],
+                1e-5 * std::abs(once.position_x[k]) + 1e-9);
   }
+  EXPECT_GT(largest, 0.0) << "the scene should have position gradients";
 }
 
 TEST(CudaRasterizer, AutoPicksCudaWhereADeviceIsPresent) {

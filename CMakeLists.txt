@@ -39,6 +39,11 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenImageIO REQUIRED)
 find_package(Ceres 2 REQUIRED)
+find_package(Threads REQUIRED)
+# cpp-httplib (Debian's libcpp-httplib-dev), the viewer's HTTP server: its pkg-config file carries
+# the defines (OpenSSL, zlib, brotli) its compiled library was built with, which the header needs.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 if(RGBDS_BUILD_TESTS)
   enable_testing()
@@ -56,6 +61,7 @@ add_subdirectory(src/eval)
 add_subdirectory(src/gaussian)
 add_subdirectory(src/features)
 add_subdirectory(src/slam)
+add_subdirectory(src/viewer)
 add_subdirectory(src/app)
 
 if(RGBDS_BUILD_TESTS)

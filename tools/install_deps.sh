@@ -5,8 +5,9 @@
 #
 #   bash tools/install_deps.sh [--browser]
 #
-# --browser also installs Chromium, which the headless-browser test of report.html needs
-# (ctest -L browser; it is skipped without /usr/bin/chromium).
+# --browser also installs Chromium, which the headless-browser tests of report.html and of the
+# map viewer need (ctest -L browser; skipped without /usr/bin/chromium), and Node.js, which runs
+# the viewer's JavaScript unit tests (ctest viewer_js_unit; not configured without it).
 set -euo pipefail
 
 browser=0
@@ -33,8 +34,9 @@ packages=(
   libgtest-dev libgmock-dev
   libbenchmark-dev
   libopenimageio-dev openimageio-tools
+  libcpp-httplib-dev
 )
-if [ "$browser" -eq 1 ]; then packages+=(chromium); fi
+if [ "$browser" -eq 1 ]; then packages+=(chromium nodejs); fi
 
 if [ "$(id -u)" -eq 0 ]; then
   sudo_cmd=()

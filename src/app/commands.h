@@ -36,6 +36,7 @@ Action RegisterMapCommand(CLI::App& app);
 Action RegisterTrackCommand(CLI::App& app);
 Action RegisterRunCommand(CLI::App& app);
 Action RegisterTableCommand(CLI::App& app);
+Action RegisterViewCommand(CLI::App& app);
 // `vocab train` / `vocab info`: one action that runs whichever of the two was chosen.
 Action RegisterVocabCommand(CLI::App& app);
 

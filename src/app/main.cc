@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
         rgbds::app::RegisterInfoCommand, rgbds::app::RegisterDevicesCommand,
         rgbds::app::RegisterRenderCommand, rgbds::app::RegisterMapCommand,
         rgbds::app::RegisterTrackCommand, rgbds::app::RegisterRunCommand,
-        rgbds::app::RegisterTableCommand, rgbds::app::RegisterVocabCommand}) {
+        rgbds::app::RegisterTableCommand, rgbds::app::RegisterViewCommand,
+        rgbds::app::RegisterVocabCommand}) {
     rgbds::app::Action action = register_command(app);
     actions[app.get_subcommands({}).back()] = std::move(action);
   }

@@ -56,3 +56,12 @@ if(RGBDS_CUDA)
   target_include_directories(rgbds_cuda_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/gaussian)
   rgbds_target_defaults(rgbds_cuda_benchmark)
 endif()
+
+# The browser viewer on a large map in headless Chromium (frame and sort times); needs the test
+# tree's DevTools client, so it is built with the tests.
+if(TARGET rgbds_headless_chromium)
+  add_executable(rgbds_viewer_benchmark viewer_benchmark.cc)
+  target_link_libraries(rgbds_viewer_benchmark PRIVATE rgbds_headless_chromium rgbds_viewer
+                        rgbds_gaussian rgbds_io CLI11::CLI11)
+  rgbds_target_defaults(rgbds_viewer_benchmark)
+endif()

@@ -22,4 +22,4 @@ fi
 "$build_dir/rgbds_slam" info --dataset "$data_dir" --config "$data_dir/settings.yaml"
 "$build_dir/rgbds_slam" run --config "$data_dir/settings.yaml" --dataset "$data_dir" \
   --out "$run_dir" "$@"
-echo "demo: report at $run_dir/report.html"
+echo "demo: report at $run_dir/report.html; see the map in the browser: $build_dir/rgbds_slam view $run_dir"

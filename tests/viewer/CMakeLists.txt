@@ -17,3 +17,9 @@ else()
   message(STATUS "Node.js not found: the viewer's JavaScript unit tests (ctest viewer_js_unit) are "
                  "skipped; the viewer itself needs no Node.js")
 endif()
+
+# `rgbds_slam view` on the command line: export, refusals, serving, SIGINT / SIGTERM.
+add_test(NAME view_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/view_cli_test.sh $<TARGET_FILE:rgbds_slam>
+                 ${CMAKE_CURRENT_BINARY_DIR}/view_cli_work)
+set_tests_properties(view_cli PROPERTIES TIMEOUT 300)

@@ -338,11 +338,11 @@ ViewerSite ViewerSite::Build(const fs::path& run_dir, const ViewerSiteOptions& o
     DatasetOpenOptions open;
     open.settings = options.settings;
     open.layout = options.layout;
-    if (open.layout == DatasetLayout::kAuto && options.dataset_dir.empty() &&
-        !recorded_layout.empty() && options.settings == nullptr) {
-      open.layout = ParseLayout(recorded_layout);
-    }
     try {
+      if (open.layout == DatasetLayout::kAuto && options.dataset_dir.empty() &&
+          !recorded_layout.empty() && options.settings == nullptr) {
+        open.layout = ParseLayout(recorded_layout);
+      }
       state->dataset = OpenDataset(dataset_dir, open);
     } catch (const Error& open_error) {
       state->warnings.push_back(fmt::format(

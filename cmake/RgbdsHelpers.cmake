@@ -1,7 +1,9 @@
 # Warnings and optimisation flags shared by every target of the project.
 function(rgbds_target_defaults target)
   target_compile_options(${target} PRIVATE
-    $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow=local -Wno-unused-parameter>)
+    $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wno-unused-parameter>
+    # GCC's spelling; clang (the sanitizer and fuzzer build) has no -Wshadow=local.
+    $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CXX_COMPILER_ID:GNU>>:-Wshadow=local>)
   if(RGBDS_NATIVE)
     target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
     # GCC 12 reports '__Y may be used uninitialized' and 'array subscript __m512d_u[0] is partly

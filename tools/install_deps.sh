@@ -35,6 +35,7 @@ packages=(
   libbenchmark-dev
   libopenimageio-dev openimageio-tools
   libcpp-httplib-dev
+  clang-14 libclang-rt-14-dev
 )
 if [ "$browser" -eq 1 ]; then packages+=(chromium nodejs); fi
 

@@ -270,6 +270,7 @@ int RunMap(const MapArguments& arguments) {
              keyframes.size());
   mapping.Finish(final_iterations);
   const GaussianMapperStats stats = mapping.stats();
+  RemoveEarlierRenders(renders_dir);
 
   // Outputs, rendered from the final map.
   std::size_t rendered = 0;

@@ -87,6 +87,7 @@ class StopSignals {
 
   static bool Stopped() { return g_stop_signal != 0; }
   static const char* Name() { return g_stop_signal == SIGTERM ? "SIGTERM" : "SIGINT"; }
+  static int Number() { return g_stop_signal == SIGTERM ? SIGTERM : SIGINT; }
 
  private:
   void (*previous_int_)(int) = SIG_DFL;
@@ -317,6 +318,9 @@ int RunRun(const RunArguments& arguments) {
                    ? fmt::format(", {} Gaussians", loaded_gaussian->model().size())
                    : std::string());
   }
+  // From the moment the run folder exists, SIGINT / SIGTERM end the run with a consistent folder
+  // (before, with nothing written, they end the process at once).
+  const StopSignals signals;
   const std::filesystem::path out_dir = arguments.out_dir;
   const std::filesystem::path renders_dir = PrepareOutputFolder(out_dir);
   const std::size_t frames =
@@ -332,7 +336,6 @@ int RunRun(const RunArguments& arguments) {
                 std::move(loaded_gaussian));
   RunProgress progress(frames, options.gaussian_mapping ? options.final_iterations : 0, start,
                        &log);
-  const StopSignals signals;
 
   // Feed the frames: as fast as the tracker takes them, or at the camera's rate (--realtime),
   // dropping a frame that arrives while the tracker is still two frames behind, like a live
@@ -374,6 +377,7 @@ int RunRun(const RunArguments& arguments) {
   progress.Update(system.status(), /*finishing=*/true, /*force_sample=*/true);
 
   // Outputs.
+  RemoveEarlierRenders(renders_dir);
   const Trajectory trajectory = system.EstimatedTrajectory();
   const Trajectory keyframes = system.KeyFrameTrajectory();
   std::vector<std::shared_ptr<slam::MapPoint>> points;
@@ -489,7 +493,7 @@ int RunRun(const RunArguments& arguments) {
   if (interrupted) {
     fmt::print(stderr, "run: interrupted by {}; the run folder holds the {} frames read\n",
                StopSignals::Name(), frames_read);
-    return 130;
+    return 128 + StopSignals::Number();  // the shell's status for a process ended by the signal
   }
   return 0;
 }

@@ -59,17 +59,17 @@ int RunTrack(const TrackArguments& arguments) {
   tracker_options.Check();
   std::optional<RunEvaluationOptions> evaluation_options;
   if (!arguments.no_eval) evaluation_options = EvaluationArguments{}.Options(settings);
-  const std::filesystem::path out_dir = arguments.out_dir;
-  PrepareOutputFolder(out_dir);
-  const std::size_t frames =
-      arguments.max_frames > 0 ? std::min(arguments.max_frames, dataset->size()) : dataset->size();
-
   const features::Vocabulary* vocabulary = &features::DefaultVocabulary();
   features::Vocabulary loaded_vocabulary;
   if (!arguments.vocabulary.empty()) {
     loaded_vocabulary = features::Vocabulary::Load(arguments.vocabulary);
     vocabulary = &loaded_vocabulary;
   }
+  // Created once every input is read and checked: a bad one leaves the folder as it was.
+  const std::filesystem::path out_dir = arguments.out_dir;
+  const std::filesystem::path renders_dir = PrepareOutputFolder(out_dir);
+  const std::size_t frames =
+      arguments.max_frames > 0 ? std::min(arguments.max_frames, dataset->size()) : dataset->size();
   slam::LocalMapperOptions mapper_options;
   mapper_options.bundle_adjustment = !arguments.no_local_ba;
   mapper_options.horizon_keyframes = arguments.odometry_horizon;
@@ -156,6 +156,7 @@ int RunTrack(const TrackArguments& arguments) {
     }
     points = map.MapPoints();
   }
+  RemoveEarlierRenders(renders_dir);
   WriteTumTrajectory(out_dir / "trajectory.txt", trajectory);
   WriteTumTrajectory(out_dir / "keyframes.txt", keyframes);
   WritePointCloud(out_dir / "points.ply", points);

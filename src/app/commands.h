@@ -84,10 +84,15 @@ std::string DeviceDescription(ComputeDevice device);
 // not report it.
 std::optional<double> PeakResidentMegabytes();
 
-// Creates the run folder and its renders/ subfolder (removing renders an earlier run left there,
-// which evaluation would otherwise take for this run's) and returns the renders folder. Throws
-// rgbds::Error when the path is a file or cannot be created.
+// Creates the run folder and its renders/ subfolder and returns the renders folder; what an
+// earlier run left there stays until RemoveEarlierRenders. Throws rgbds::Error when the path is a
+// file or cannot be created.
 std::filesystem::path PrepareOutputFolder(const std::filesystem::path& out_dir);
+
+// Removes the renders an earlier run left in `renders_dir` (evaluation would take them for this
+// run's). Called once the sequence is read, so that a run that fails on a bad frame leaves the
+// earlier run's renders as they were.
+void RemoveEarlierRenders(const std::filesystem::path& renders_dir);
 
 // Evaluates a run folder against the dataset, adds the members of `extra` (an object, e.g. the
 // run's status) to the metrics, writes RUN/metrics.json, prints the summary table on stdout and

@@ -38,15 +38,17 @@ std::filesystem::path PrepareOutputFolder(const std::filesystem::path& out_dir) 
   RGBDS_CHECK(!error && std::filesystem::is_directory(renders),
               "cannot create output folder {} ({})", renders.string(),
               error ? error.message() : "a file of that name exists");
-  // Renders of an earlier run into this folder would be evaluated as if this run made them.
+  return renders;
+}
+
+void RemoveEarlierRenders(const std::filesystem::path& renders_dir) {
   static const std::regex kRenderName(R"((rgb|depth|semantic)_\d+\.(png|exr|tiff))");
-  for (const auto& entry : std::filesystem::directory_iterator(renders)) {
+  for (const auto& entry : std::filesystem::directory_iterator(renders_dir)) {
     if (entry.is_regular_file() &&
         std::regex_match(entry.path().filename().string(), kRenderName)) {
       std::filesystem::remove(entry.path());
     }
   }
-  return renders;
 }
 
 }  // namespace rgbds::app

@@ -57,10 +57,12 @@ class FileSequenceDataset final : public Dataset {
     if (sequence_.resize_colour_to_depth && frame.rgb.size() != stored_size) {
       cv::resize(frame.rgb, frame.rgb, stored_size, 0, 0, cv::INTER_AREA);
     }
-    RGBDS_CHECK(frame.rgb.size() == stored_size,
-                "depth image {} is {}, expected {} like rgb image {}", files.depth.string(),
-                SizeText(stored_size), SizeText(frame.rgb.size()), files.rgb.string());
+    // The depth image is checked against the camera first, so that a mismatch names the image
+    // that differs from the camera.
     CheckDepthSize(sequence_.camera, files.depth, stored_size);
+    RGBDS_CHECK(frame.rgb.size() == stored_size,
+                "rgb image {} is {}, expected {} like depth image {}", files.rgb.string(),
+                SizeText(frame.rgb.size()), SizeText(stored_size), files.depth.string());
 
     if (!files.semantic.empty()) {
       frame.semantic_ids = ReadLabelImage(files.semantic);
@@ -72,6 +74,7 @@ class FileSequenceDataset final : public Dataset {
                   files.semantic.string(), SizeText(frame.semantic_ids.size()),
                   SizeText(stored_size), files.depth.string());
       if (!sequence_.label_map.empty()) MapLabels(&frame.semantic_ids);
+      CheckClassIds(frame.semantic_ids, files.semantic);
     }
 
     const cv::Size output_size(camera_.width(), camera_.height());
@@ -97,6 +100,20 @@ class FileSequenceDataset final : public Dataset {
         values[col] = values[col] < table.size() ? table[values[col]] : 0;
       }
     }
+  }
+
+  // An id beyond the palette is no class of the dataset: evaluation could not score it and the
+  // mapper would learn a colour no class has.
+  void CheckClassIds(const cv::Mat& ids, const std::filesystem::path& path) const {
+    double max_id = 0.0;
+    cv::Point at;
+    cv::minMaxLoc(ids, nullptr, &max_id, nullptr, &at);
+    RGBDS_CHECK(max_id < palette_.size(),
+                "semantic image {} holds class id {} (at x {}, y {}), expected a class id 0..{} of "
+                "{}",
+                path.string(), max_id, at.x, at.y, palette_.size() - 1,
+                sequence_.palette_file.empty() ? std::string("the default palette")
+                                               : "the palette " + sequence_.palette_file.string());
   }
 
   FileSequence sequence_;
@@ -183,11 +200,16 @@ std::vector<double> TimestampsFromPositions(std::size_t count, double fps) {
   return timestamps;
 }
 
-SemanticPalette PaletteOfFolder(const std::filesystem::path& folder) {
+void UsePaletteOfFolder(const std::filesystem::path& folder, FileSequence* sequence) {
   const std::filesystem::path path = folder / "semantic_palette.txt";
   std::error_code error;
-  if (std::filesystem::is_regular_file(path, error)) return SemanticPalette::Load(path);
-  return SemanticPalette::Default();
+  if (std::filesystem::is_regular_file(path, error)) {
+    sequence->palette = SemanticPalette::Load(path);
+    sequence->palette_file = path;
+  } else {
+    sequence->palette = SemanticPalette::Default();
+    sequence->palette_file.clear();
+  }
 }
 
 std::unique_ptr<Dataset> MakeFileSequenceDataset(FileSequence sequence) {

@@ -61,6 +61,9 @@ struct FileSequence {
   // Empty: ids are used as stored.
   std::vector<std::uint16_t> label_map;
   SemanticPalette palette = SemanticPalette::Default();
+  // Where the palette comes from, for messages; empty: the default palette. Load() refuses a
+  // class id beyond the palette.
+  std::filesystem::path palette_file;
 };
 
 // `root` as an absolute, normalised folder path without a trailing separator (so that its name
@@ -82,8 +85,9 @@ std::vector<double> TimestampsFromNumbers(const std::vector<std::int64_t>& numbe
 // NICE-SLAM's and SGS-SLAM's loaders pair them, and the timestamps ReadMatrixTrajectory gives).
 std::vector<double> TimestampsFromPositions(std::size_t count, double fps);
 
-// The palette file `semantic_palette.txt` of `folder` when present, else the default palette.
-SemanticPalette PaletteOfFolder(const std::filesystem::path& folder);
+// Sets the palette of `sequence`: the palette file `semantic_palette.txt` of `folder` when
+// present, else the default palette.
+void UsePaletteOfFolder(const std::filesystem::path& folder, FileSequence* sequence);
 
 // Checks the sequence (non-empty, consistent sizes, frame 0's depth image matching the camera)
 // and wraps it as a Dataset. Throws rgbds::Error naming the folder or file.

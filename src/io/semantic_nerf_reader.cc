@@ -63,7 +63,7 @@ std::unique_ptr<Dataset> OpenSemanticNerf(const std::filesystem::path& root,
   }
   sequence.timestamps = TimestampsFromPositions(frames.numbers.size(), FramesPerSecond(options));
   sequence.ground_truth = PosesPerFrame(sequence.root / "traj_w_c.txt", frames.numbers.size());
-  sequence.palette = PaletteOfFolder(sequence.root);
+  UsePaletteOfFolder(sequence.root, &sequence);
   return MakeFileSequenceDataset(std::move(sequence));
 }
 

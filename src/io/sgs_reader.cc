@@ -46,7 +46,7 @@ std::unique_ptr<Dataset> OpenSgs(const std::filesystem::path& root,
   // SGS-SLAM pairs the k-th sorted image with line k of traj.txt, whatever the first number is.
   sequence.timestamps = TimestampsFromPositions(frames.numbers.size(), FramesPerSecond(options));
   sequence.ground_truth = PosesPerFrame(sequence.root / "traj.txt", frames.numbers.size());
-  sequence.palette = PaletteOfFolder(sequence.root);
+  UsePaletteOfFolder(sequence.root, &sequence);
   return MakeFileSequenceDataset(std::move(sequence));
 }
 

@@ -236,7 +236,13 @@ MapManifest SaveMapFolder(const fs::path& requested_folder,
         std::ofstream out(path, std::ios::binary | std::ios::trunc);
         RGBDS_CHECK(static_cast<bool>(out), "{}: cannot write (is the folder writable?)",
                     path.string());
-        file.write(out, &manifest);
+        try {
+          file.write(out, &manifest);
+        } catch (const Error&) {
+          // A writer names its file without the folder; a full disk is this function's to report.
+          if (out.fail()) ThrowError("{}: write failed (disk full?)", path.string());
+          throw;
+        }
         out.close();
         RGBDS_CHECK(!out.fail(), "{}: write failed (disk full?)", path.string());
       }

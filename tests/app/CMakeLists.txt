@@ -16,3 +16,17 @@ add_test(NAME run_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_test.sh $<TARGET_FILE:rgbds_slam>
                  ${CMAKE_CURRENT_BINARY_DIR}/run_test_work)
 set_tests_properties(run_end_to_end PROPERTIES TIMEOUT 600)
+
+# Faults that need root (a tmpfs): a full disk while saving, a read-only output folder, SIGTERM in
+# the middle of a run. Skipped (exit 77) where tmpfs cannot be mounted.
+add_test(NAME faults
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults_test.sh $<TARGET_FILE:rgbds_slam>
+                 ${CMAKE_CURRENT_BINARY_DIR}/faults_work)
+set_tests_properties(faults PROPERTIES LABELS faults SKIP_RETURN_CODE 77 TIMEOUT 600)
+
+# A corpus of broken inputs (WORK_DIR/cases/<name>/, seeds for the fuzzers), each with its
+# expected one-line error or documented recovery, and nothing that existed before changed.
+add_test(NAME broken_inputs
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/broken_inputs_test.sh $<TARGET_FILE:rgbds_slam>
+                 ${CMAKE_CURRENT_BINARY_DIR}/broken_inputs_work)
+set_tests_properties(broken_inputs PROPERTIES LABELS corpus TIMEOUT 600)

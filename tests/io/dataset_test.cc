@@ -175,17 +175,29 @@ const BrokenInput kBrokenInputs[] = {
      "depth image {root}/depth/depth_1.png is 8-bit 3-channel, expected 16-bit single-channel"},
     {"depth_smaller_than_rgb",
      [](const auto& root) { WriteDepthPattern(root / "depth/depth_1.png", 16, 12, 1); },
-     "depth image {root}/depth/depth_1.png is 16x12, expected 32x24 like rgb image "
-     "{root}/rgb/rgb_1.png"},
+     "depth image {root}/depth/depth_1.png is 16x12, expected 32x24 (the camera from"},
     {"rgb_larger_than_depth",
      [](const auto& root) { WriteRgbPattern(root / "rgb/rgb_1.png", 64, 48, 1); },
-     "depth image {root}/depth/depth_1.png is 32x24, expected 64x48 like rgb image "
-     "{root}/rgb/rgb_1.png"},
+     "rgb image {root}/rgb/rgb_1.png is 64x48, expected 32x24 like depth image "
+     "{root}/depth/depth_1.png"},
     {"semantic_size_mismatch",
      [](const auto& root) {
        WriteLabelPattern(root / "semantic_class/semantic_class_1.png", 16, 12, 1);
      },
      "semantic image {root}/semantic_class/semantic_class_1.png is 16x12, expected 32x24"},
+    {"semantic_id_beyond_the_palette_file",
+     [](const auto& root) {
+       WriteText(root / "semantic_palette.txt", "0 0 0 0 void\n1 9 9 9 wall\n");
+     },
+     "semantic image {root}/semantic_class/semantic_class_1.png holds class id 7 (at x 24, y 0), "
+     "expected a class id 0..1 of the palette {root}/semantic_palette.txt"},
+    {"semantic_id_beyond_the_default_palette",
+     [](const auto& root) {
+       WriteImage(root / "semantic_class/semantic_class_1.png",
+                  cv::Mat(kHeight, kWidth, CV_16UC1, cv::Scalar(300)));
+     },
+     "semantic image {root}/semantic_class/semantic_class_1.png holds class id 300 (at x 0, y 0), "
+     "expected a class id 0..255 of the default palette"},
     {"non_finite_pose",
      [](const auto& root) {
        WriteText(root / "traj_w_c.txt", MatrixLine(TestPose(0)) +

@@ -64,7 +64,8 @@ TEST(SemanticNerfReader, UsesPaletteFileAndSixteenBitIds) {
   TempDir dir;
   WriteSemanticNerf(dir.path(), 2);
   WriteLabelPattern(dir / "semantic_class/semantic_class_1.png", kWidth, kHeight, 1, CV_16UC1);
-  WriteText(dir / "semantic_palette.txt", "# id r g b name\n3 11 22 33 chair\n");
+  // Ids 0..7 are in the images: the palette lists two, the others take their default colours.
+  WriteText(dir / "semantic_palette.txt", "# id r g b name\n3 11 22 33 chair\n7 1 2 3 lamp\n");
   const auto dataset = OpenDataset(dir.path());
   EXPECT_EQ(dataset->palette().at(3).name, "chair");
   const FrameData frame = dataset->Load(1);

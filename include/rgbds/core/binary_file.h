@@ -211,6 +211,9 @@ class BinaryFileReader {
   }
   void Bytes(void* data, std::size_t size) {
     Need(size);
+    // An empty array's data() may be null, and memcpy from or to null is undefined even for 0
+    // bytes (UBSan's nonnull-attribute check, found by the map-database fuzzer on a valid map).
+    if (size == 0) return;
     std::memcpy(data, bytes_.data() + position_, size);
     position_ += size;
   }

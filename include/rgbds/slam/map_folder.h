@@ -76,7 +76,8 @@ struct MapFolderFile {
 // unwritable parent leaves the previous folder untouched and no temporary folder behind.
 // Parent folders are created. Returns the manifest as written. Throws rgbds::Error naming the
 // path for a bad file name, a `folder` that exists but is not a folder, or a failed write or
-// rename; exceptions of the writers pass through unchanged.
+// rename (a writer's failed write, e.g. a full disk, is reported with the file's path); other
+// exceptions of the writers pass through unchanged.
 // Thread safety: the writers run on the calling thread, one after the other; saving the same
 // folder from two threads or processes at once is not supported.
 MapManifest SaveMapFolder(const std::filesystem::path& folder,

@@ -6,7 +6,8 @@
 # trajectories, the map database's files, a vocabulary in both formats) and, when the broken-input
 # corpus test ran in BUILD_DIR, its broken files. New inputs accumulate in BUILD_DIR/fuzz/<target>/
 # corpus (kept between runs); a crash, an uncaught exception, a sanitizer report, a timeout or an
-# out-of-memory stops the script with the input's path (BUILD_DIR/fuzz/<target>/crash-*, ...).
+# out-of-memory stops the script with the input's path (BUILD_DIR/fuzz/<target>/crash-*, ...):
+# once fixed, copy the input into tests/fuzz/regressions/<target>/, replayed here before fuzzing.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=$(cd "$1" && pwd)
@@ -64,6 +65,15 @@ fi
 for target in settings ply trajectory map_database vocabulary; do
   out=$work/$target
   mkdir -p "$out/corpus"
+  # Earlier findings first: tests/fuzz/regressions/<target>/ holds each one's input.
+  regressions=$root/tests/fuzz/regressions/$target
+  if [ -d "$regressions" ] && [ -n "$(ls "$regressions")" ]; then
+    if ! "$build_dir/tests/fuzz/rgbds_fuzz_$target" "$regressions"/* >"$out/regressions.txt" 2>&1; then
+      tail -n 40 "$out/regressions.txt" >&2
+      echo "fuzz: rgbds_fuzz_$target fails on an earlier finding in $regressions" >&2
+      exit 1
+    fi
+  fi
   echo "fuzz: rgbds_fuzz_$target for $seconds s ($(ls "$seeds/$target" | wc -l) seeds)"
   if ! "$build_dir/tests/fuzz/rgbds_fuzz_$target" -max_total_time="$seconds" -max_len=65536 \
     -timeout=20 -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$out/" \
@@ -72,6 +82,6 @@ for target in settings ply trajectory map_database vocabulary; do
     echo "fuzz: rgbds_fuzz_$target found a failing input: $(ls "$out"/crash-* "$out"/timeout-* "$out"/oom-* "$out"/leak-* 2>/dev/null | head -n 1)" >&2
     exit 1
   fi
-  grep -E '^stat::number_of_executed_units|^stat::peak_rss_mb' "$out/log.txt" | tr '\n' ' '
+  grep -aE '^stat::number_of_executed_units|^stat::peak_rss_mb' "$out/log.txt" | tr '\n' ' '
   echo
 done

@@ -6,8 +6,10 @@
 #include <cstring>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <map>
 #include <mutex>
+#include <set>
 #include <system_error>
 #include <utility>
 
@@ -21,6 +23,7 @@
 #include "ply_header.h"
 #include "rgbds/core/error.h"
 #include "rgbds/eval/run_folder.h"
+#include "rgbds/eval/semantic_metrics.h"
 #include "rgbds/eval/trajectory_alignment.h"
 #include "rgbds/gaussian/gaussian_ply.h"
 #include "rgbds/io/association.h"
@@ -94,18 +97,16 @@ std::optional<json> ReadJsonFile(const fs::path& path) {
 }
 
 // The dataset the run recorded: map/source.json {"dataset", "layout"}, else metrics.json's
-// {"dataset": {"root", "layout"}}.
-std::pair<fs::path, std::string> RecordedDataset(const fs::path& run_dir) {
+// {"dataset": {"root", "layout"}} (`metrics`: RUN/metrics.json, an empty object when absent).
+std::pair<fs::path, std::string> RecordedDataset(const fs::path& run_dir, const json& metrics) {
   if (const auto source = ReadJsonFile(run_dir / "map" / "source.json")) {
     if (source->is_object() && source->value("dataset", json()).is_string()) {
       return {source->at("dataset").get<std::string>(), source->value("layout", "")};
     }
   }
-  if (const auto metrics = ReadJsonFile(run_dir / "metrics.json")) {
-    const json dataset = metrics->is_object() ? metrics->value("dataset", json()) : json();
-    if (dataset.is_object() && dataset.value("root", json()).is_string()) {
-      return {dataset.at("root").get<std::string>(), dataset.value("layout", "")};
-    }
+  const json dataset = metrics.is_object() ? metrics.value("dataset", json()) : json();
+  if (dataset.is_object() && dataset.value("root", json()).is_string()) {
+    return {dataset.at("root").get<std::string>(), dataset.value("layout", "")};
   }
   return {};
 }
@@ -186,26 +187,27 @@ Trajectory AlignedGroundTruth(const Dataset& dataset, const Trajectory& estimate
 // The classes the map shows: each Gaussian's semantic colour snapped to the nearest palette
 // colour; classes holding at least kLegendMinShare of the Gaussians, in id order.
 json LegendClasses(const GaussianModel& model, const SemanticPalette& palette) {
-  std::vector<std::size_t> counts(static_cast<std::size_t>(palette.size()), 0);
-  std::vector<std::array<int, 3>> colours;
+  // The evaluation's decoder, on the Gaussians' colours as one image row. A class whose colour an
+  // earlier id already has can never be nearest first, so it is left out of the candidates
+  // (which the decoder requires to be distinct).
+  std::vector<int> candidates;
+  std::set<std::array<std::uint8_t, 3>> seen;
   for (int id = 0; id < palette.size(); ++id) {
-    const auto rgb = palette.Color(id);
-    colours.push_back({rgb[0], rgb[1], rgb[2]});
+    if (seen.insert(palette.Color(id)).second) candidates.push_back(id);
   }
+  cv::Mat colours(1, static_cast<int>(model.size()), CV_8UC3);
   for (std::size_t i = 0; i < model.size(); ++i) {
-    const int r = ToByte(model.semantic[3 * i]), g = ToByte(model.semantic[3 * i + 1]),
-              b = ToByte(model.semantic[3 * i + 2]);
-    int best = 0;
-    int best_distance = 1 << 30;
-    for (std::size_t id = 0; id < colours.size(); ++id) {
-      const int dr = r - colours[id][0], dg = g - colours[id][1], db = b - colours[id][2];
-      const int distance = dr * dr + dg * dg + db * db;
-      if (distance < best_distance) {
-        best_distance = distance;
-        best = static_cast<int>(id);
-      }
+    colours.at<cv::Vec3b>(0, static_cast<int>(i)) =
+        cv::Vec3b(ToByte(model.semantic[3 * i]), ToByte(model.semantic[3 * i + 1]),
+                  ToByte(model.semantic[3 * i + 2]));
+  }
+  std::vector<std::size_t> counts(static_cast<std::size_t>(palette.size()), 0);
+  if (!colours.empty()) {
+    const SemanticDecoding decoded =
+        DecodeSemanticColours(colours, palette, candidates, std::numeric_limits<double>::max());
+    for (int i = 0; i < decoded.class_ids.cols; ++i) {
+      ++counts[decoded.class_ids.at<std::uint16_t>(0, i)];
     }
-    ++counts[static_cast<std::size_t>(best)];
   }
   json classes = json::array();
   for (int id = 1; id < palette.size(); ++id) {
@@ -223,17 +225,16 @@ json LegendClasses(const GaussianModel& model, const SemanticPalette& palette) {
   return classes;
 }
 
-// The metrics the page's header shows, from RUN/metrics.json when present.
-json HeadlineMetrics(const fs::path& run_dir) {
+// The metrics the page's header shows, from RUN/metrics.json (`metrics`).
+json HeadlineMetrics(const json& metrics) {
   json headline = json::object();
-  const auto metrics = ReadJsonFile(run_dir / "metrics.json");
-  if (!metrics || !metrics->is_object()) return headline;
-  const json trajectory = metrics->value("trajectory", json::object());
+  if (!metrics.is_object()) return headline;
+  const json trajectory = metrics.value("trajectory", json::object());
   if (trajectory.is_object() && trajectory.contains("ate_cm") &&
       trajectory["ate_cm"].value("rmse", json()).is_number()) {
     headline["ate_rmse_cm"] = trajectory["ate_cm"]["rmse"];
   }
-  const json images = metrics->value("images", json::object());
+  const json images = metrics.value("images", json::object());
   if (images.is_object() && !images.empty()) {
     // The first protocol (the settings' first Eval.protocols entry).
     const auto first = images.begin();
@@ -323,7 +324,8 @@ ViewerSite ViewerSite::Build(const fs::path& run_dir, const ViewerSiteOptions& o
   if (ply_info.has_semantic) add("semantic.rgba", EncodeSemanticRgba(model));
 
   // The dataset, for keyframe images, ground truth and the palette.
-  auto [recorded_dir, recorded_layout] = RecordedDataset(run_dir);
+  const json metrics = ReadJsonFile(run_dir / "metrics.json").value_or(json::object());
+  auto [recorded_dir, recorded_layout] = RecordedDataset(run_dir, metrics);
   const fs::path dataset_dir = options.dataset_dir.empty() ? recorded_dir : options.dataset_dir;
   if (dataset_dir.empty()) {
     state->warnings.push_back(
@@ -425,9 +427,7 @@ ViewerSite ViewerSite::Build(const fs::path& run_dir, const ViewerSiteOptions& o
 
   const SemanticPalette palette =
       state->dataset ? state->dataset->palette() : SemanticPalette::Default();
-  const json metrics_json = ReadJsonFile(run_dir / "metrics.json").value_or(json::object());
-  const json run_info =
-      metrics_json.is_object() ? metrics_json.value("run", json::object()) : json::object();
+  const json run_info = metrics.is_object() ? metrics.value("run", json::object()) : json::object();
   state->scene = {
       {"format", "rgbds-viewer"},
       {"version", 1},
@@ -448,7 +448,7 @@ ViewerSite ViewerSite::Build(const fs::path& run_dir, const ViewerSiteOptions& o
       {"trajectory", trajectory},
       {"keyframes", keyframes},
       {"points", points},
-      {"metrics", HeadlineMetrics(run_dir)},
+      {"metrics", HeadlineMetrics(metrics)},
       {"warnings", state->warnings}};
   add("scene.json", state->scene.dump(1));
 

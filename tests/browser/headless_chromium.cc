@@ -247,34 +247,6 @@ std::string ExceptionText(const json& details) {
   return text;
 }
 
-std::vector<unsigned char> DecodeBase64(const std::string& text) {
-  std::array<int, 256> values;
-  values.fill(-1);
-  const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  for (std::size_t i = 0; i < alphabet.size(); ++i) {
-    values[static_cast<unsigned char>(alphabet[i])] = static_cast<int>(i);
-  }
-  std::vector<unsigned char> bytes;
-  bytes.reserve(text.size() / 4 * 3);
-  unsigned int bits = 0;
-  int bit_count = 0;
-  for (const char c : text) {
-    if (c == '=') break;
-    const int value = values[static_cast<unsigned char>(c)];
-    if (value < 0) {
-      throw std::runtime_error(std::string("headless Chromium: a screenshot's base64 holds '") + c +
-                               "'");
-    }
-    bits = (bits << 6) | static_cast<unsigned int>(value);
-    bit_count += 6;
-    if (bit_count >= 8) {
-      bit_count -= 8;
-      bytes.push_back(static_cast<unsigned char>((bits >> bit_count) & 0xFF));
-    }
-  }
-  return bytes;
-}
-
 // Finds the element, brings it into view and checks that a click at its centre reaches it; the
 // selector is spliced in as a JSON string, which is a JavaScript string literal.
 constexpr char kClickTargetScript[] = R"js(((selector) => {
@@ -296,6 +268,33 @@ constexpr char kClickTargetScript[] = R"js(((selector) => {
 })()js";
 
 }  // namespace
+
+std::vector<unsigned char> DecodeBase64(const std::string& text) {
+  std::array<int, 256> values;
+  values.fill(-1);
+  const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  for (std::size_t i = 0; i < alphabet.size(); ++i) {
+    values[static_cast<unsigned char>(alphabet[i])] = static_cast<int>(i);
+  }
+  std::vector<unsigned char> bytes;
+  bytes.reserve(text.size() / 4 * 3);
+  unsigned int bits = 0;
+  int bit_count = 0;
+  for (const char c : text) {
+    if (c == '=') break;
+    const int value = values[static_cast<unsigned char>(c)];
+    if (value < 0) {
+      throw std::runtime_error(std::string("base64 text holds '") + c + "'");
+    }
+    bits = (bits << 6) | static_cast<unsigned int>(value);
+    bit_count += 6;
+    if (bit_count >= 8) {
+      bit_count -= 8;
+      bytes.push_back(static_cast<unsigned char>((bits >> bit_count) & 0xFF));
+    }
+  }
+  return bytes;
+}
 
 std::string DefaultChromiumBinary() {
   const char* binary = std::getenv("RGBDS_CHROMIUM");

@@ -24,6 +24,10 @@ namespace rgbds::testing {
 // The Chromium binary: $RGBDS_CHROMIUM when set, /usr/bin/chromium otherwise.
 std::string DefaultChromiumBinary();
 
+// The bytes of base64 text (standard alphabet, '=' padding); throws std::runtime_error for a
+// character outside the alphabet. Screenshots and page hooks return binary data this way.
+std::vector<unsigned char> DecodeBase64(const std::string& text);
+
 struct ChromiumOptions {
   // The browser to start.
   std::string binary = DefaultChromiumBinary();

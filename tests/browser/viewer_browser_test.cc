@@ -64,20 +64,7 @@ cv::Mat PixelsOf(const json& value) {
   std::vector<unsigned char> rgba;
   const json& data = value.at("rgba");
   if (data.is_string()) {
-    static const std::string kAlphabet =
-        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    unsigned buffer = 0;
-    int bits = 0;
-    for (const char c : data.get<std::string>()) {
-      const std::size_t index = kAlphabet.find(c);
-      if (index == std::string::npos) continue;  // '=' padding
-      buffer = (buffer << 6) | static_cast<unsigned>(index);
-      bits += 6;
-      if (bits >= 8) {
-        bits -= 8;
-        rgba.push_back(static_cast<unsigned char>((buffer >> bits) & 0xFF));
-      }
-    }
+    rgba = testing::DecodeBase64(data.get<std::string>());
   } else {
     rgba = data.get<std::vector<unsigned char>>();
   }

@@ -62,26 +62,49 @@ if [ -d "$cases" ]; then
   done
 fi
 
-for target in settings ply trajectory map_database vocabulary; do
-  out=$work/$target
+# One target's run: its earlier findings first (tests/fuzz/regressions/<target>/ holds each one's
+# input), then SECONDS of fuzzing. Its report goes to $out/summary.txt, its failure to stderr.
+fuzz_target() {
+  local target=$1 out=$work/$1
   mkdir -p "$out/corpus"
-  # Earlier findings first: tests/fuzz/regressions/<target>/ holds each one's input.
-  regressions=$root/tests/fuzz/regressions/$target
+  rm -f "$out"/crash-* "$out"/timeout-* "$out"/oom-* "$out"/leak-* "$out/summary.txt"
+  local regressions=$root/tests/fuzz/regressions/$target
   if [ -d "$regressions" ] && [ -n "$(ls "$regressions")" ]; then
     if ! "$build_dir/tests/fuzz/rgbds_fuzz_$target" "$regressions"/* >"$out/regressions.txt" 2>&1; then
       tail -n 40 "$out/regressions.txt" >&2
       echo "fuzz: rgbds_fuzz_$target fails on an earlier finding in $regressions" >&2
-      exit 1
+      return 1
     fi
   fi
-  echo "fuzz: rgbds_fuzz_$target for $seconds s ($(ls "$seeds/$target" | wc -l) seeds)"
   if ! "$build_dir/tests/fuzz/rgbds_fuzz_$target" -max_total_time="$seconds" -max_len=65536 \
     -timeout=20 -rss_limit_mb=2048 -print_final_stats=1 -artifact_prefix="$out/" \
     "$out/corpus" "$seeds/$target" >"$out/log.txt" 2>&1; then
     tail -n 60 "$out/log.txt" >&2
     echo "fuzz: rgbds_fuzz_$target found a failing input: $(ls "$out"/crash-* "$out"/timeout-* "$out"/oom-* "$out"/leak-* 2>/dev/null | head -n 1)" >&2
-    exit 1
+    return 1
   fi
-  grep -aE '^stat::number_of_executed_units|^stat::peak_rss_mb' "$out/log.txt" | tr '\n' ' '
-  echo
+  echo "fuzz: rgbds_fuzz_$target, $seconds s from $(ls "$seeds/$target" | wc -l) seeds:" \
+    "$(grep -aE '^stat::number_of_executed_units|^stat::peak_rss_mb' "$out/log.txt" | tr '\n' ' ')" \
+    >"$out/summary.txt"
+}
+
+# The targets side by side, RGBDS_JOBS (default: the cores) at a time: each fuzzer uses one core.
+targets=(settings ply trajectory map_database vocabulary)
+jobs=${RGBDS_JOBS:-$(nproc)}
+echo "fuzz: ${#targets[@]} targets, $seconds s each, $jobs at a time"
+running=0
+failed=0
+for target in "${targets[@]}"; do
+  if [ "$running" -ge "$jobs" ]; then
+    wait -n || failed=1
+    running=$((running - 1))
+  fi
+  fuzz_target "$target" &
+  running=$((running + 1))
 done
+while [ "$running" -gt 0 ]; do
+  wait -n || failed=1
+  running=$((running - 1))
+done
+for target in "${targets[@]}"; do cat "$work/$target/summary.txt" 2>/dev/null || true; done
+exit "$failed"

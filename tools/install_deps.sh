@@ -22,7 +22,7 @@ for argument in "$@"; do
 done
 
 packages=(
-  build-essential cmake ccache pkg-config git
+  build-essential cmake ninja-build ccache pkg-config git
   libeigen3-dev
   libopencv-dev
   libceres-dev libsuitesparse-dev

@@ -1,11 +1,16 @@
 #!/usr/bin/env bash
-# The README's second command (and what .ci/run calls): install, build, run the whole test suite.
+# The README's second command (and what .ci/run calls): install, build, run the whole test suite,
+# then the threaded tests under ThreadSanitizer (tools/tsan.sh, its own build folder;
+# RGBDS_SKIP_TSAN=1 skips it). The suite under AddressSanitizer + UndefinedBehaviorSanitizer and
+# the fuzzers (tools/sanitize.sh) are not part of it yet: see README "Failure behaviour".
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_BUILD_DIR:-$root/build}
+start=$(date +%s)
 
 bash "$root/tools/install_deps.sh" --browser
 bash "$root/tools/build.sh" "$@"
 ctest --test-dir "$build_dir" --output-on-failure -j "${RGBDS_JOBS:-$(nproc)}"
-# The threaded SLAM tests under ThreadSanitizer (own build dir; RGBDS_SKIP_TSAN=1 skips them).
+echo "test: the suite passed ($(($(date +%s) - start)) s with the install and the build)"
 if [[ "${RGBDS_SKIP_TSAN:-0}" != 1 ]]; then bash "$root/tools/tsan.sh"; fi
+echo "test: all passed ($(($(date +%s) - start)) s)"

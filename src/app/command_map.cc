@@ -17,6 +17,7 @@
 
 #include "commands.h"
 #include "rgbds/core/atomic_file.h"
+#include "rgbds/core/clock.h"
 #include "rgbds/core/error.h"
 #include "rgbds/gaussian/gaussian_mapper.h"
 #include "rgbds/gaussian/gaussian_mapping_thread.h"
@@ -26,13 +27,9 @@
 namespace rgbds::app {
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = SteadyClock;
 
 constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
-
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
 
 struct MapArguments {
   DatasetArguments dataset;

@@ -25,6 +25,7 @@
 #include "rgbds/app/map_store.h"
 #include "rgbds/app/system.h"
 #include "rgbds/core/atomic_file.h"
+#include "rgbds/core/clock.h"
 #include "rgbds/core/error.h"
 #include "rgbds/eval/timing_summary.h"
 #include "rgbds/features/vocabulary.h"
@@ -34,11 +35,7 @@
 namespace rgbds::app {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
+using Clock = SteadyClock;
 
 struct RunArguments {
   DatasetArguments dataset;
@@ -231,9 +228,9 @@ nlohmann::json TimelineJson(const std::vector<TimelineSample>& timeline) {
 }
 
 // Sequence frame index of each trajectory entry (matched by timestamp among the frames read).
-std::vector<std::pair<std::size_t, Pose>> FramePoses(const Trajectory& trajectory,
-                                                     const Dataset& dataset,
-                                                     std::size_t frames_read) {
+std::vector<std::pair<std::size_t, Pose>> TrackedFramePoses(const Trajectory& trajectory,
+                                                            const Dataset& dataset,
+                                                            std::size_t frames_read) {
   std::map<double, std::size_t> index_of;
   for (std::size_t index = 0; index < frames_read; ++index) {
     index_of[dataset.timestamp(index)] = index;
@@ -288,20 +285,26 @@ int RunRun(const RunArguments& arguments) {
   // from the dataset the map was made from (this one, or the one its source.json names).
   std::unique_ptr<slam::Map> loaded_map;
   std::unique_ptr<GaussianMapper> loaded_gaussian;
+  // The other dataset a continued map was made from, and the loader of its frames when the
+  // Gaussian map's keyframe images may be released and reloaded (System::SetFrameLoaders).
+  std::unique_ptr<Dataset> other_source;
+  FrameLoader map_frames;
   if (!arguments.load_map.empty()) {
-    std::unique_ptr<Dataset> other_source;
-    auto load_frame = [&](const MapSource& source, std::size_t frame_index) {
-      const Dataset* from = dataset.get();
-      if (std::filesystem::weakly_canonical(source.dataset) !=
+    auto source_dataset = [&](const MapSource& source) -> const Dataset* {
+      if (std::filesystem::weakly_canonical(source.dataset) ==
           std::filesystem::weakly_canonical(dataset->root())) {
-        if (other_source == nullptr) {
-          DatasetOpenOptions open;
-          open.settings = &effective;
-          open.layout = ParseLayout(source.layout);
-          other_source = OpenDataset(source.dataset, open);
-        }
-        from = other_source.get();
+        return dataset.get();
       }
+      if (other_source == nullptr) {
+        DatasetOpenOptions open;
+        open.settings = &effective;
+        open.layout = ParseLayout(source.layout);
+        other_source = OpenDataset(source.dataset, open);
+      }
+      return other_source.get();
+    };
+    auto load_frame = [&](const MapSource& source, std::size_t frame_index) {
+      const Dataset* from = source_dataset(source);
       RGBDS_CHECK(frame_index < from->size(),
                   "map {}: a keyframe is frame {} of {}, which has {} frames", arguments.load_map,
                   frame_index, from->root().string(), from->size());
@@ -312,6 +315,11 @@ int RunRun(const RunArguments& arguments) {
                       options.gaussian_mapping ? &options.gaussian : nullptr, load_frame);
     loaded_map = std::move(loaded.map);
     loaded_gaussian = std::move(loaded.gaussian);
+    if (loaded_gaussian != nullptr) {
+      // Opened here, once: the loader runs on the GaussianMapping thread.
+      const Dataset* from = source_dataset(*loaded.source);
+      map_frames = [from](std::size_t frame_index) { return from->Load(frame_index); };
+    }
     fmt::print(stderr, "run: continuing map {} ({} keyframes, {} map points{})\n",
                arguments.load_map, loaded.sparse.keyframes, loaded.sparse.map_points,
                loaded_gaussian != nullptr
@@ -334,6 +342,11 @@ int RunRun(const RunArguments& arguments) {
 
   System system(options, dataset->camera(), vocabulary, std::move(loaded_map),
                 std::move(loaded_gaussian));
+  // Keyframe images beyond Gaussian.keyframeImageCacheMB are released and reloaded from disk.
+  const Dataset* run_dataset = dataset.get();
+  system.SetFrameLoaders(
+      [run_dataset](std::size_t frame_index) { return run_dataset->Load(frame_index); },
+      std::move(map_frames));
   RunProgress progress(frames, options.gaussian_mapping ? options.final_iterations : 0, start,
                        &log);
 
@@ -392,7 +405,7 @@ int RunRun(const RunArguments& arguments) {
   std::size_t rendered = 0;
   if (system.has_gaussian_map()) {
     const std::vector<std::pair<std::size_t, Pose>> poses =
-        FramePoses(trajectory, *dataset, frames_read);
+        TrackedFramePoses(trajectory, *dataset, frames_read);
     system.WithGaussianMap([&](GaussianMapper& map) {
       map.Export(out_dir);
       std::size_t to_render = 0;
@@ -432,6 +445,7 @@ int RunRun(const RunArguments& arguments) {
       {"mapping_iterations", result.gaussian.iterations},
       {"mapping_seconds", result.gaussian.training_seconds},
       {"keyframes_mapped", result.gaussian.keyframes},
+      {"keyframe_image_reloads", result.gaussian.keyframe_image_reloads},
       {"final_refinement_seconds", result.final_refinement_seconds},
       {"mapping_timeline", TimelineJson(progress.timeline())},
       {"interrupted", interrupted},

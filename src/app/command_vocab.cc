@@ -14,6 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "commands.h"
+#include "rgbds/core/clock.h"
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/features/orb_extractor.h"
@@ -23,7 +24,7 @@ namespace rgbds::app {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
+using Clock = SteadyClock;
 
 struct TrainArguments {
   std::string images;
@@ -34,10 +35,6 @@ struct TrainArguments {
   bool n_features_given = false;
   std::string config_path;
 };
-
-double SecondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
 
 bool IsImageFile(const fs::path& path) {
   std::string extension = path.extension().string();

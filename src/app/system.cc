@@ -1,5 +1,6 @@
 #include "rgbds/app/system.h"
 
+#include <algorithm>
 #include <chrono>
 #include <future>
 #include <utility>
@@ -94,14 +95,13 @@ System::System(const SystemOptions& options, const PinholeCamera& camera,
   if (gaussian != nullptr) {
     // A continued map: its Gaussian keyframes follow the corrections like new ones.
     const slam::Map::ReadLock lock = map_->LockForReading();
-    for (const slam::KeyFrame* keyframe : map_->KeyFrames()) {
-      if (gaussian->HasKeyframe(static_cast<std::uint32_t>(keyframe->id))) {
+    const std::lock_guard<std::mutex> frames_lock(keyframe_frames_mutex_);
+    for (const auto& keyframes : {map_->KeyFrames(), map_->CulledKeyFrames()}) {
+      for (const slam::KeyFrame* keyframe : keyframes) {
+        const auto id = static_cast<std::uint32_t>(keyframe->id);
+        if (!gaussian->HasKeyframe(id)) continue;
         gaussian_keyframes_.insert(keyframe->id);
-      }
-    }
-    for (const slam::KeyFrame* keyframe : map_->CulledKeyFrames()) {
-      if (gaussian->HasKeyframe(static_cast<std::uint32_t>(keyframe->id))) {
-        gaussian_keyframes_.insert(keyframe->id);
+        keyframe_frames_[id] = {keyframe->frame_index, /*of_continued_map=*/true};
       }
     }
   }
@@ -198,14 +198,18 @@ void System::OnKeyFrame(slam::KeyFrame* keyframe) {
   RGBDS_CHECK(frame != frames_in_flight_.end(),
               "System: keyframe {} of frame {} has no images (the frame is not being tracked)",
               keyframe->id, keyframe->frame_index);
+  keyframe_images_[keyframe->id] = GaussianImagesOf(frame->second);
+}
+
+ImagePyramidInput System::GaussianImagesOf(const FrameData& frame) const {
   ImagePyramidInput images;
-  images.rgb = frame->second.rgb;
-  images.depth = frame->second.depth;
+  images.rgb = frame.rgb;
+  images.depth = frame.depth;
   if (options_.gaussian.loss.use_semantic) {
-    images.semantic_rgb = frame->second.semantic_rgb;
-    images.semantic_ids = frame->second.semantic_ids;
+    images.semantic_rgb = frame.semantic_rgb;
+    images.semantic_ids = frame.semantic_ids;
   }
-  keyframe_images_[keyframe->id] = std::move(images);
+  return images;
 }
 
 void System::OnMapped(slam::KeyFrame* keyframe) {
@@ -234,6 +238,10 @@ void System::OnMapped(slam::KeyFrame* keyframe) {
       }
       if (!bad) {
         const auto id = static_cast<std::uint32_t>(keyframe->id);
+        {
+          const std::lock_guard<std::mutex> frames_lock(keyframe_frames_mutex_);
+          keyframe_frames_[id] = {keyframe->frame_index, /*of_continued_map=*/false};
+        }
         if (gaussian_thread_ != nullptr) {
           gaussian_thread_->AddKeyframe(id, T_world_cam, images);
         } else {
@@ -353,6 +361,37 @@ Trajectory System::KeyFrameTrajectory() const {
 
 bool System::has_gaussian_map() const {
   return gaussian_thread_ != nullptr || inline_gaussian_ != nullptr;
+}
+
+void System::SetFrameLoaders(FrameLoader run_frames, FrameLoader map_frames) {
+  if (!has_gaussian_map()) return;
+  RGBDS_CHECK(run_frames != nullptr,
+              "System::SetFrameLoaders: no loader of this run's frames, expected one");
+  {
+    const std::lock_guard<std::mutex> lock(keyframe_frames_mutex_);
+    const auto continued =
+        std::count_if(keyframe_frames_.begin(), keyframe_frames_.end(),
+                      [](const auto& entry) { return entry.second.of_continued_map; });
+    RGBDS_CHECK(map_frames != nullptr || continued == 0,
+                "System::SetFrameLoaders: the continued Gaussian map has {} keyframes and no "
+                "loader of its sequence's frames, expected one",
+                continued);
+  }
+  KeyframeImageSource source = [this, run_frames = std::move(run_frames),
+                                map_frames = std::move(map_frames)](std::uint32_t id) {
+    KeyframeFrame origin;
+    {
+      const std::lock_guard<std::mutex> lock(keyframe_frames_mutex_);
+      const auto found = keyframe_frames_.find(id);
+      RGBDS_CHECK(found != keyframe_frames_.end(),
+                  "System: Gaussian keyframe {} was made from no frame this system knows", id);
+      origin = found->second;
+    }
+    const FrameLoader& load = origin.of_continued_map ? map_frames : run_frames;
+    return GaussianImagesOf(load(origin.frame_index));
+  };
+  WithGaussianMap(
+      [&source](GaussianMapper& mapper) { mapper.SetKeyframeImageSource(std::move(source)); });
 }
 
 void System::WithGaussianMap(const std::function<void(GaussianMapper&)>& function) {

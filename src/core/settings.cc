@@ -208,6 +208,7 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.iterationsPerKeyframe", &gaussian->iterations_per_keyframe);
   reader.Read("Gaussian.finalIterations", &gaussian->final_iterations);
   reader.Read("Gaussian.maxGaussians", &gaussian->max_gaussians);
+  reader.Read("Gaussian.keyframeImageCacheMB", &gaussian->keyframe_image_cache_mb);
   reader.Read("Gaussian.keyframeEvery", &gaussian->keyframe_every);
   reader.Read("Gaussian.keyframeTranslation", &gaussian->keyframe_translation);
   reader.Read("Gaussian.keyframeRotation", &gaussian->keyframe_rotation);
@@ -303,6 +304,9 @@ void GaussianOptions::Check() const {
               final_iterations);
   RGBDS_CHECK(max_gaussians > 0, "key 'Gaussian.maxGaussians' is {}, expected a positive count",
               max_gaussians);
+  RGBDS_CHECK(keyframe_image_cache_mb > 0,
+              "key 'Gaussian.keyframeImageCacheMB' is {}, expected a positive size in MiB",
+              keyframe_image_cache_mb);
   RGBDS_CHECK(keyframe_every >= 0,
               "key 'Gaussian.keyframeEvery' is {}, expected a non-negative frame count",
               keyframe_every);

@@ -13,12 +13,12 @@
 #include "report_images.h"
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "svg_plot.h"
 
 namespace rgbds {
 namespace {
 
-constexpr double kCentimetres = 100.0;
 constexpr const char* kGroundTruthColour = "#b0b0b0";
 constexpr const char* kEstimateColour = "#d62728";
 constexpr const char* kStartColour = "#2ca02c";
@@ -361,14 +361,15 @@ std::string TrajectorySection(const RunFolder& run, const Dataset& dataset,
     const double start_time = estimate[evaluation->association.front().first].timestamp;
     for (std::size_t k = 0; k < evaluation->association.size(); ++k) {
       errors.x.push_back(estimate[evaluation->association[k].first].timestamp - start_time);
-      errors.y.push_back(ate.errors[k] * kCentimetres);
+      errors.y.push_back(ate.errors[k] * kCentimetresPerMetre);
     }
     PlotSeries rmse;
-    rmse.label = fmt::format("RMSE {:.3f} cm", ate.translation.rmse * kCentimetres);
+    rmse.label = fmt::format("RMSE {:.3f} cm", ate.translation.rmse * kCentimetresPerMetre);
     rmse.colour = kReferenceLineColour;
     rmse.dashed = true;
     rmse.x = {errors.x.front(), errors.x.back()};
-    rmse.y = {ate.translation.rmse * kCentimetres, ate.translation.rmse * kCentimetres};
+    rmse.y = {ate.translation.rmse * kCentimetresPerMetre,
+              ate.translation.rmse * kCentimetresPerMetre};
     PlotOptions error_options;
     error_options.title = "Translation error per frame (after alignment)";
     error_options.x_label = "time since the first frame (s)";

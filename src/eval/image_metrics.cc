@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "rgbds/io/image_io.h"
 
 namespace rgbds {
@@ -309,12 +310,12 @@ DepthL1Result ComputeDepthL1(const cv::Mat& rendered_depth, const cv::Mat& groun
       }
     }
   }
-  constexpr double kCentimetres = 100.0;
   result.total_pixels = ground_truth_depth.total();
-  result.masked_l1_cm = result.valid_pixels == 0
-                            ? std::numeric_limits<double>::quiet_NaN()
-                            : kCentimetres * masked_sum / static_cast<double>(result.valid_pixels);
-  result.unmasked_l1_cm = kCentimetres * unmasked_sum / static_cast<double>(result.total_pixels);
+  result.masked_l1_cm = result.valid_pixels == 0 ? std::numeric_limits<double>::quiet_NaN()
+                                                 : kCentimetresPerMetre * masked_sum /
+                                                       static_cast<double>(result.valid_pixels);
+  result.unmasked_l1_cm =
+      kCentimetresPerMetre * unmasked_sum / static_cast<double>(result.total_pixels);
   return result;
 }
 

@@ -8,6 +8,7 @@
 
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "rgbds/eval/image_metrics.h"
 #include "rgbds/eval/lpips.h"
 #include "rgbds/eval/semantic_metrics.h"
@@ -17,7 +18,6 @@
 namespace rgbds {
 namespace {
 
-constexpr double kCentimetres = 100.0;
 constexpr const char* kVersion = "0.1.0";
 
 // JSON has no infinity or NaN: such values (identical images' PSNR, an empty mean) become null.
@@ -45,7 +45,7 @@ nlohmann::json RelativePoseJson(const RelativePoseError& rpe) {
           {"delta_unit", rpe.options.delta_unit == RelativePoseDeltaUnit::kFrames ? "frames" : "m"},
           {"all_pairs", rpe.options.all_pairs},
           {"pairs", rpe.pairs.size()},
-          {"translation_cm", StatisticsJson(rpe.translation, kCentimetres)},
+          {"translation_cm", StatisticsJson(rpe.translation, kCentimetresPerMetre)},
           {"rotation_deg", StatisticsJson(rpe.rotation_deg, 1.0)}};
 }
 
@@ -58,7 +58,7 @@ nlohmann::json TrajectoryJson(const TrajectoryEvaluation& evaluation) {
       {"max_time_difference_s", evaluation.options.max_time_difference},
       {"alignment", AlignmentName(ate.alignment.kind)},
       {"alignment_scale", ate.alignment.scale},
-      {"ate_cm", StatisticsJson(ate.translation, kCentimetres)},
+      {"ate_cm", StatisticsJson(ate.translation, kCentimetresPerMetre)},
       {"rpe_frames", RelativePoseJson(evaluation.rpe_frame)},
       {"rpe_distance", RelativePoseJson(evaluation.rpe_distance)},
       {"note",

@@ -7,11 +7,11 @@
 #include <tuple>
 #include <vector>
 
+#include "rgbds/core/units.h"
+
 namespace rgbds::features {
 namespace {
 
-constexpr double kPatchSize = 31.0;
-constexpr double kPi = 3.141592653589793;
 // Candidates drawn before the selection (8 per kept test).
 constexpr int kCandidateTests = 2048;
 // The intensity model of the selection (see BriefPattern): correlation length of the blurred
@@ -37,7 +37,7 @@ struct PatternPoint {
 };
 
 PatternPoint DrawPoint(std::mt19937& engine) {
-  const double sigma = kPatchSize / 5.0;
+  const double sigma = kOrbPatchSize / 5.0;
   while (true) {
     const double radius = std::sqrt(-2.0 * std::log(OpenUniform(engine)));
     const double angle = 2.0 * kPi * OpenUniform(engine);

@@ -19,6 +19,8 @@ constexpr int kBriefTests = 256;
 // Every test point lies in the disc of this radius, so that a test rotated by any angle stays
 // inside the orientation patch (and inside the image for keypoints kept kEdgeThreshold px away).
 constexpr int kBriefPatternRadius = 15;
+// The side of the patch ORB keypoints are oriented and described in.
+constexpr int kOrbPatchSize = 2 * kBriefPatternRadius + 1;
 // The seed of the std::mt19937 that draws the pattern. Changing it (or the drawing procedure)
 // changes every descriptor, so any vocabulary or stored map built with the old pattern becomes
 // useless: brief_pattern_test pins a checksum of the pattern to catch that.

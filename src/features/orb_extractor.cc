@@ -15,7 +15,6 @@
 namespace rgbds::features {
 namespace {
 
-constexpr int kPatchSize = 31;
 constexpr int kHalfPatchSize = 15;
 // Keypoints are kept this far from a level's edges: the orientation disc (radius 15) and every
 // rotated BRIEF test (radius 15) then lie inside the level image, so no patch needs padding.
@@ -284,7 +283,7 @@ void OrbExtractor::DetectLevel(int level, std::vector<cv::KeyPoint>* keypoints) 
 
   *keypoints = DistributeByQuadTree(corners_, static_cast<float>(region_width),
                                     static_cast<float>(region_height), budget);
-  const float patch_size = static_cast<float>(kPatchSize) * scale_factors_[level];
+  const float patch_size = static_cast<float>(kOrbPatchSize) * scale_factors_[level];
   for (cv::KeyPoint& keypoint : *keypoints) {
     keypoint.pt.x += static_cast<float>(kFastBorder);
     keypoint.pt.y += static_cast<float>(kFastBorder);

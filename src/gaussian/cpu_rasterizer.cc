@@ -81,14 +81,6 @@ std::size_t ChunkBegin(std::size_t n, int chunks, int c) {
   return n * static_cast<std::size_t>(c) / static_cast<std::size_t>(chunks);
 }
 
-// Resizes `image` without filling it (new elements are zero, kept ones keep their values).
-void SizeImage(int width, int height, int channels, FloatImage* image) {
-  image->width = width;
-  image->height = height;
-  image->channels = channels;
-  image->data.resize(static_cast<std::size_t>(width) * height * channels);
-}
-
 }  // namespace
 
 CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(options) {
@@ -337,10 +329,10 @@ void CpuRasterizer::Forward(const GaussianModel& model, const RenderView& view,
 
   // Every tile writes every one of its pixels, and the tiles cover the image, so the outputs are
   // only sized here, not filled (filling them cost ~1 ms at 640x480).
-  SizeImage(width, height, 3, &output->rgb);
-  SizeImage(width, height, 1, &output->depth);
-  SizeImage(width, height, 1, &output->alpha);
-  SizeImage(width, height, 3, &output->semantic);
+  output->rgb.Resize(width, height, 3);
+  output->depth.Resize(width, height, 1);
+  output->alpha.Resize(width, height, 1);
+  output->semantic.Resize(width, height, 3);
   output->contributors.resize(static_cast<std::size_t>(width) * height);
   final_transmittance_.resize(static_cast<std::size_t>(width) * height);
   last_end_.resize(static_cast<std::size_t>(width) * height);

@@ -7,13 +7,6 @@
 namespace rgbds {
 namespace {
 
-void SizeImage(int width, int height, int channels, FloatImage* image) {
-  image->width = width;
-  image->height = height;
-  image->channels = channels;
-  image->data.resize(static_cast<std::size_t>(width) * height * channels);
-}
-
 void AddDownloaded(const cuda::DeviceArray<float>& device, std::vector<float>* host,
                    std::vector<float>* scratch) {
   RGBDS_CHECK(device.size() == host->size(),
@@ -154,10 +147,10 @@ cuda::RenderTargets CudaRenderBuffers::targets() {
 }
 
 void CudaRenderBuffers::Download(RenderOutput* output) const {
-  SizeImage(width_, height_, 3, &output->rgb);
-  SizeImage(width_, height_, 1, &output->depth);
-  SizeImage(width_, height_, 1, &output->alpha);
-  SizeImage(width_, height_, 3, &output->semantic);
+  output->rgb.Resize(width_, height_, 3);
+  output->depth.Resize(width_, height_, 1);
+  output->alpha.Resize(width_, height_, 1);
+  output->semantic.Resize(width_, height_, 3);
   rgb.Download(output->rgb.data.data());
   depth.Download(output->depth.data.data());
   alpha.Download(output->alpha.data.data());

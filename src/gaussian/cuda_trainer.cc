@@ -1,7 +1,8 @@
 // The device-resident training loop of the CUDA back-end (resident_trainer.h): the model, its
-// gradients, Adam's moments, the densification statistics and every keyframe image it has trained
-// on live in device memory; one iteration launches the rasterizer, loss, statistics and Adam
-// kernels and reads back only the loss terms and the rasterizer's pair count.
+// gradients, Adam's moments, the densification statistics and the keyframe images it has trained
+// on (until the mapper releases them) live in device memory; one iteration launches the
+// rasterizer, loss, statistics and Adam kernels and reads back only the loss terms and the
+// rasterizer's pair count.
 #include <array>
 #include <map>
 #include <memory>
@@ -130,6 +131,14 @@ class CudaTrainer final : public ResidentTrainer {
     return HostTerms(loss_.Terms());
   }
 
+  void ReleaseKeyframeImages(std::uint32_t keyframe_id) override {
+    // Ordered by (keyframe id, level): the keyframe's levels are adjacent.
+    auto entry = targets_.lower_bound({keyframe_id, 0});
+    while (entry != targets_.end() && entry->first.first == keyframe_id) {
+      entry = targets_.erase(entry);
+    }
+  }
+
   void Render(const RenderView& view, RenderOutput* output) override {
     const cuda::RasterView raster_view = MakeRasterView(view, options_.rasterizer);
     render_.Resize(raster_view.width, raster_view.height);
@@ -218,7 +227,8 @@ class CudaTrainer final : public ResidentTrainer {
   cuda::DeviceArray<std::uint32_t> visible_count_;  // [N]
   cuda::DeviceArray<long long> last_visible_;       // [N]
   long long step_ = 0;
-  // Keyframe images by (keyframe id, pyramid level), uploaded on first use.
+  // Keyframe images by (keyframe id, pyramid level), uploaded on first use (again after
+  // ReleaseKeyframeImages).
   std::map<std::pair<std::uint32_t, int>, DeviceTargets> targets_;
 };
 

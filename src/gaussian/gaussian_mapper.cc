@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <numeric>
 #include <sstream>
@@ -40,6 +41,17 @@ void CopyGaussian(GaussianModel& model, std::size_t from, std::size_t to) {
   const std::size_t rest = 3 * static_cast<std::size_t>(model.sh_coefficients() - 1);
   std::copy_n(model.sh_rest.begin() + from * rest, rest, model.sh_rest.begin() + to * rest);
   model.anchor_keyframe[to] = model.anchor_keyframe[from];
+}
+
+std::size_t PyramidBytes(const ImagePyramid& pyramid) {
+  std::size_t bytes = 0;
+  for (int l = 0; l < pyramid.levels(); ++l) {
+    const ImagePyramidLevel& level = pyramid.level(l);
+    bytes += sizeof(float) *
+                 (level.rgb.data.size() + level.depth.data.size() + level.semantic.data.size()) +
+             level.semantic_ids.total() * level.semantic_ids.elemSize();
+  }
+  return bytes;
 }
 
 }  // namespace
@@ -93,6 +105,8 @@ GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions&
   options.densify.gradient_threshold = static_cast<float>(settings.densify_gradient);
   options.densify.prune_opacity = static_cast<float>(settings.prune_opacity);
   options.densify.max_gaussians = static_cast<std::size_t>(settings.max_gaussians);
+  options.keyframe_image_cache_bytes = static_cast<std::size_t>(settings.keyframe_image_cache_mb)
+                                       << 20;
   options.loss.rgb_ssim_lambda = static_cast<float>(settings.lambda_rgb);
   options.loss.semantic_ssim_lambda = static_cast<float>(settings.lambda_semantic);
   options.loss.use_depth = settings.use_depth;
@@ -108,6 +122,9 @@ void GaussianMapperOptions::Check() const {
   RGBDS_CHECK(sh_degree >= 0 && sh_degree <= 3, "mapper: sh_degree is {}, expected 0 to 3",
               sh_degree);
   RGBDS_CHECK(threads >= 0, "mapper: threads is {}, expected >= 0 (0 = all)", threads);
+  RGBDS_CHECK(keyframe_image_cache_bytes >= 1,
+              "mapper: keyframe_image_cache_bytes is {}, expected at least 1 byte",
+              keyframe_image_cache_bytes);
   schedule.Check();
   seeding.Check();
   densify.Check();
@@ -181,12 +198,11 @@ std::size_t GaussianMapper::AddKeyframe(std::uint32_t id, const Pose& T_world_ca
   Keyframe keyframe;
   keyframe.id = id;
   keyframe.T_world_cam = T_world_cam;
-  ImagePyramidOptions pyramid_options;
-  pyramid_options.levels = options_.pyramid_levels;
-  keyframe.pyramid = ImagePyramid::Build(camera_, images, pyramid_options);
+  BuildPyramid(keyframe, images);
   keyframe.added_at = iterations_;
   keyframes_.push_back(std::move(keyframe));
   keyframe_index_[id] = keyframes_.size() - 1;
+  ReleaseImagesOverBudget(&keyframes_.back());
   const std::size_t seeded = Seed(keyframes_.back());
   counters_.seeded += seeded;
   counters_.training_seconds += SecondsSince(start);
@@ -314,7 +330,7 @@ std::size_t GaussianMapper::PickKeyframe() {
 
 int GaussianMapper::LevelFor(const Keyframe& keyframe) const {
   const int per_level = options_.schedule.coarse_uses_per_level;
-  const int levels = keyframe.pyramid.levels();
+  const int levels = options_.pyramid_levels;  // every pyramid's, also while it is released
   if (per_level == 0 || levels <= 1) return 0;
   const long long coarse_steps = keyframe.uses / per_level;
   return static_cast<int>(std::max<long long>(0, levels - 1 - coarse_steps));
@@ -333,14 +349,66 @@ void GaussianMapper::Train(int iterations) {
 
 TrainingLossTerms GaussianMapper::StepOn(std::uint32_t id, int level) {
   Keyframe& keyframe = FindKeyframe(id);
-  RGBDS_CHECK(level >= 0 && level < keyframe.pyramid.levels(),
+  RGBDS_CHECK(level >= 0 && level < options_.pyramid_levels,
               "Gaussian mapper: level {} is outside the pyramid's 0 to {}", level,
-              keyframe.pyramid.levels() - 1);
+              options_.pyramid_levels - 1);
   return TrainOn(keyframe, level);
+}
+
+void GaussianMapper::SetKeyframeImageSource(KeyframeImageSource source) {
+  image_source_ = std::move(source);
+  ReleaseImagesOverBudget(nullptr);
+}
+
+void GaussianMapper::BuildPyramid(Keyframe& keyframe, const ImagePyramidInput& images) {
+  ImagePyramidOptions pyramid_options;
+  pyramid_options.levels = options_.pyramid_levels;
+  keyframe.pyramid = ImagePyramid::Build(camera_, images, pyramid_options);
+  keyframe.pyramid_bytes = PyramidBytes(keyframe.pyramid);
+  keyframe.images_used_at = ++image_clock_;
+  resident_image_bytes_ += keyframe.pyramid_bytes;
+  ++resident_image_count_;
+}
+
+void GaussianMapper::UseImagesOf(Keyframe& keyframe) {
+  if (keyframe.pyramid.levels() == 0) {
+    RGBDS_CHECK(image_source_ != nullptr,
+                "Gaussian mapper: the images of keyframe {} were released and there is no "
+                "keyframe image source any more to reload them from",
+                keyframe.id);
+    try {
+      BuildPyramid(keyframe, image_source_(keyframe.id));
+    } catch (const std::exception& error) {
+      ThrowError("Gaussian mapper: cannot reload the images of keyframe {}: {}", keyframe.id,
+                 error.what());
+    }
+    ++counters_.keyframe_image_reloads;
+  }
+  keyframe.images_used_at = ++image_clock_;
+  ReleaseImagesOverBudget(&keyframe);
+}
+
+void GaussianMapper::ReleaseImagesOverBudget(const Keyframe* in_use) {
+  if (image_source_ == nullptr) return;
+  while (resident_image_bytes_ > options_.keyframe_image_cache_bytes) {
+    Keyframe* oldest = nullptr;
+    for (Keyframe& keyframe : keyframes_) {
+      if (&keyframe == in_use || keyframe.pyramid.levels() == 0) continue;
+      if (oldest == nullptr || keyframe.images_used_at < oldest->images_used_at) oldest = &keyframe;
+    }
+    if (oldest == nullptr) return;  // the keyframe in use alone is over the budget
+    resident_image_bytes_ -= oldest->pyramid_bytes;
+    --resident_image_count_;
+    oldest->pyramid = ImagePyramid();
+    oldest->pyramid_bytes = 0;
+    // The device copies go too, so that device memory follows the same budget.
+    if (trainer_ != nullptr) trainer_->ReleaseKeyframeImages(oldest->id);
+  }
 }
 
 TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
   const Clock::time_point start = Clock::now();
+  UseImagesOf(keyframe);
   const ImagePyramidLevel& level = keyframe.pyramid.level(level_index);
   const RenderView view{level.camera, keyframe.T_world_cam.inverse()};
   TrainingLossTerms terms;
@@ -597,14 +665,13 @@ void GaussianMapper::RestoreKeyframe(const GaussianKeyframeState& state,
   Keyframe keyframe;
   keyframe.id = state.id;
   keyframe.T_world_cam = state.T_world_cam;
-  ImagePyramidOptions pyramid_options;
-  pyramid_options.levels = options_.pyramid_levels;
-  keyframe.pyramid = ImagePyramid::Build(camera_, images, pyramid_options);
+  BuildPyramid(keyframe, images);
   keyframe.uses = state.uses;
   keyframe.last_used = state.last_used;
   keyframe.added_at = state.added_at;
   keyframes_.push_back(std::move(keyframe));
   keyframe_index_[state.id] = keyframes_.size() - 1;
+  ReleaseImagesOverBudget(&keyframes_.back());
 }
 
 void GaussianMapper::RestoreModel(const GaussianModel& model, const GaussianTrainingState* state) {
@@ -674,16 +741,8 @@ GaussianMapperStats GaussianMapper::stats() const {
   stats.keyframes = keyframes_.size();
   stats.gaussians = model_.size();
   stats.iterations = iterations_;
-  std::size_t bytes = 0;
-  for (const Keyframe& keyframe : keyframes_) {
-    for (int l = 0; l < keyframe.pyramid.levels(); ++l) {
-      const ImagePyramidLevel& level = keyframe.pyramid.level(l);
-      bytes += sizeof(float) *
-                   (level.rgb.data.size() + level.depth.data.size() + level.semantic.data.size()) +
-               level.semantic_ids.total() * level.semantic_ids.elemSize();
-    }
-  }
-  stats.keyframe_image_bytes = bytes;
+  stats.keyframe_image_bytes = resident_image_bytes_;
+  stats.keyframe_images_cached = resident_image_count_;
   return stats;
 }
 

@@ -43,6 +43,9 @@ class ResidentTrainer {
   virtual TrainingLossTerms Iterate(std::uint32_t keyframe_id, int level,
                                     const ImagePyramidLevel& images, const RenderView& view,
                                     long long iteration) = 0;
+  // Frees the device copies of keyframe `keyframe_id`'s images (the mapper released its
+  // pyramids); the next Iterate() on it uploads them again.
+  virtual void ReleaseKeyframeImages(std::uint32_t keyframe_id) = 0;
   // Renders the resident model.
   virtual void Render(const RenderView& view, RenderOutput* output) = 0;
   // UpdateKeyframePose on the resident model: Gaussians anchored to `keyframe_id` move by

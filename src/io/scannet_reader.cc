@@ -8,6 +8,7 @@
 #include "file_sequence_dataset.h"
 #include "numbered_files.h"
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "rgbds/io/image_io.h"
 #include "rgbds/io/trajectory_io.h"
 #include "text_lines.h"
@@ -15,7 +16,6 @@
 namespace rgbds::io_internal {
 namespace {
 
-constexpr double kMillimetresPerMetre = 1000.0;
 constexpr const char* kLabelMapName = "scannetv2-labels.combined.tsv";
 
 PinholeCamera ReadDepthIntrinsics(const std::filesystem::path& path, int width, int height) {

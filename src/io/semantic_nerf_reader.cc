@@ -5,12 +5,11 @@
 #include "file_sequence_dataset.h"
 #include "numbered_files.h"
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "rgbds/io/image_io.h"
 
 namespace rgbds::io_internal {
 namespace {
-
-constexpr double kMillimetresPerMetre = 1000.0;
 
 // Semantic-NeRF renders with a 90-degree horizontal field of view and square pixels.
 PinholeCamera NinetyDegreeCamera(int width, int height) {

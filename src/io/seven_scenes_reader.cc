@@ -3,12 +3,12 @@
 #include "file_sequence_dataset.h"
 #include "numbered_files.h"
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "rgbds/io/trajectory_io.h"
 
 namespace rgbds::io_internal {
 namespace {
 
-constexpr double kMillimetresPerMetre = 1000.0;
 // Kinect v1 saturated / invalid readings.
 constexpr std::uint16_t kInvalidDepth = 65535;
 

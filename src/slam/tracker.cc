@@ -53,6 +53,9 @@ TrackerOptions TrackerOptions::FromSettings(const Settings& settings) {
   options.orb = features::OrbExtractorOptions::FromSettings(settings.orb);
   options.th_depth_baselines = settings.rgbd.th_depth;
   options.baseline = settings.rgbd.baseline;
+  // ORB-SLAM's 500 of its 1000 features: half the extractor's budget, so that a small budget
+  // (small images: `synth --width 160` asks for 200) can still start a map.
+  options.min_initial_points = std::min(options.min_initial_points, settings.orb.n_features / 2);
   options.max_frames_between_keyframes =
       std::max(1, static_cast<int>(std::lround(settings.camera.fps)));
   return options;

@@ -2,11 +2,10 @@
 
 #include <cmath>
 
+#include "rgbds/core/units.h"
+
 namespace rgbds::synth {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegree = kPi / 180.0;
 
 // Radius of an ellipse with semi-axes a (along x) and b (along y) in the direction `angle`.
 double EllipseRadius(double a, double b, double angle) {
@@ -26,10 +25,11 @@ Pose CameraPathPose(double phase) {
   const Eigen::Vector3d position(radius * std::cos(angle), radius * std::sin(angle), height);
 
   // Looking towards the room centre, swinging left and right, and down at the table.
-  const double yaw = angle + kPi + 14.0 * kDegree * std::sin(2.0 * angle + 0.3);
-  const double pitch = -15.0 * kDegree + 7.0 * kDegree * std::sin(3.0 * angle + 1.1);
-  const double roll =
-      5.0 * kDegree * std::sin(3.0 * angle + 2.0) + 2.0 * kDegree * std::sin(5.0 * angle);
+  const double yaw = angle + kPi + 14.0 * kRadiansPerDegree * std::sin(2.0 * angle + 0.3);
+  const double pitch =
+      -15.0 * kRadiansPerDegree + 7.0 * kRadiansPerDegree * std::sin(3.0 * angle + 1.1);
+  const double roll = 5.0 * kRadiansPerDegree * std::sin(3.0 * angle + 2.0) +
+                      2.0 * kRadiansPerDegree * std::sin(5.0 * angle);
 
   const Eigen::Vector3d forward(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw),
                                 std::sin(pitch));

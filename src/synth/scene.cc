@@ -6,11 +6,10 @@
 #include <Eigen/Geometry>
 
 #include "hash.h"
+#include "rgbds/core/units.h"
 
 namespace rgbds::synth {
 namespace {
-
-constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
 // Seeded uniform numbers that do not depend on the standard library's distributions (whose output
 // is implementation-defined), so a seed gives the same room everywhere.
@@ -133,7 +132,7 @@ void AddTableWithChairsAndItems(SceneBuilder& builder) {
   SeededRandom& random = builder.random();
   GroupPlacement table;
   table.origin_world = {random.Uniform(-0.08, 0.08), random.Uniform(-0.06, 0.06), 0.0};
-  table.yaw = random.Uniform(-6.0, 6.0) * kDegree;
+  table.yaw = random.Uniform(-6.0, 6.0) * kRadiansPerDegree;
 
   const Material wood =
       builder.MakeMaterial(Pattern::kWood, {0.58f, 0.38f, 0.20f}, {0.28f, 0.15f, 0.07f});
@@ -151,7 +150,7 @@ void AddTableWithChairsAndItems(SceneBuilder& builder) {
   builder.AddBox(
       kBox, builder.MakeMaterial(Pattern::kCabinet, {0.80f, 0.30f, 0.22f}, {0.95f, 0.85f, 0.40f}),
       table, {0.30 + random.Uniform(-0.05, 0.05), 0.12 + random.Uniform(-0.05, 0.05), top + 0.08},
-      {0.12, 0.09, 0.08}, random.Uniform(0.0, 90.0) * kDegree);
+      {0.12, 0.09, 0.08}, random.Uniform(0.0, 90.0) * kRadiansPerDegree);
   builder.AddSphere(
       kBall, builder.MakeMaterial(Pattern::kBall, {0.90f, 0.80f, 0.20f}, {0.15f, 0.35f, 0.75f}),
       table, {-0.32 + random.Uniform(-0.05, 0.05), -0.15 + random.Uniform(-0.05, 0.05), top + 0.1},
@@ -165,7 +164,8 @@ void AddTableWithChairsAndItems(SceneBuilder& builder) {
   for (const double side : {1.0, -1.0}) {
     GroupPlacement chair;
     chair.origin_world = table.ToWorld({side * 0.93, random.Uniform(-0.05, 0.05), 0.0});
-    chair.yaw = table.yaw + (side > 0 ? 0.0 : 180.0 * kDegree) + random.Uniform(-10, 10) * kDegree;
+    chair.yaw = table.yaw + (side > 0 ? 0.0 : 180.0 * kRadiansPerDegree) +
+                random.Uniform(-10, 10) * kRadiansPerDegree;
     const Material fabric =
         builder.MakeMaterial(Pattern::kFabric, {0.25f, 0.35f, 0.62f}, {0.80f, 0.72f, 0.35f});
     const Material legs =
@@ -202,7 +202,7 @@ void AddFurnitureAlongWalls(SceneBuilder& builder) {
   builder.AddBox(
       kBox, builder.MakeMaterial(Pattern::kCabinet, {0.72f, 0.55f, 0.32f}, {0.25f, 0.18f, 0.10f}),
       world, {-2.0 + random.Uniform(-0.1, 0.1), -1.5 + random.Uniform(-0.1, 0.1), 0.22},
-      {0.22, 0.22, 0.22}, random.Uniform(10.0, 40.0) * kDegree);
+      {0.22, 0.22, 0.22}, random.Uniform(10.0, 40.0) * kRadiansPerDegree);
   // A big ball on the floor and a tall floor vase.
   builder.AddSphere(
       kBall, builder.MakeMaterial(Pattern::kBall, {0.85f, 0.20f, 0.20f}, {0.95f, 0.95f, 0.90f}),
@@ -240,7 +240,7 @@ void AddFurnitureAlongWalls(SceneBuilder& builder) {
   // A rug under the table.
   GroupPlacement rug;
   rug.origin_world = {random.Uniform(-0.1, 0.1), random.Uniform(-0.1, 0.1), 0.0};
-  rug.yaw = random.Uniform(-6.0, 6.0) * kDegree;
+  rug.yaw = random.Uniform(-6.0, 6.0) * kRadiansPerDegree;
   builder.AddBox(kRug,
                  builder.MakeMaterial(Pattern::kRug, {0.62f, 0.16f, 0.14f}, {0.92f, 0.80f, 0.52f}),
                  rug, {0.0, 0.0, 0.005}, {1.25, 0.85, 0.005});

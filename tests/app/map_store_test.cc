@@ -23,12 +23,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class SerialOpenCv : public ::testing::Environment {
- public:
-  void SetUp() override { test_support::SerialOpenCv(); }
-};
-::testing::Environment* const kSerialOpenCv = ::testing::AddGlobalTestEnvironment(new SerialOpenCv);
-
 using test_support::Sequence;
 
 // Sequential, with densification and pruning in every phase.
@@ -38,12 +32,9 @@ SystemOptions TestOptions() {
   return options;
 }
 
-::testing::Environment* const kScratchEnvironment =
-    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_map_store"));
+const test::ScratchRoot& kMapStoreScratch = test::RegisterScratchRoot("rgbds_map_store");
 
-fs::path TestFolder(const char* name) {
-  return static_cast<const test::ScratchRoot*>(kScratchEnvironment)->Folder(name);
-}
+fs::path TestFolder(const char* name) { return kMapStoreScratch.Folder(name); }
 
 MapSource SequenceSource() {
   return {fs::absolute(Sequence().settings().source.parent_path()), "replica-semantic-nerf"};

@@ -16,12 +16,6 @@
 namespace rgbds::app {
 namespace {
 
-class SerialOpenCv : public ::testing::Environment {
- public:
-  void SetUp() override { test_support::SerialOpenCv(); }
-};
-::testing::Environment* const kSerialOpenCv = ::testing::AddGlobalTestEnvironment(new SerialOpenCv);
-
 using test_support::Sequence;
 using test_support::TestOptions;
 

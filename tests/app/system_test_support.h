@@ -3,6 +3,7 @@
 // The synthetic loop at 320 x 240 and small System options, shared by the System tests
 // (system_test.cc, map_store_test.cc; one test executable).
 
+#include <gtest/gtest.h>
 #include <opencv2/core/utility.hpp>
 
 #include "rgbds/app/system.h"
@@ -11,8 +12,15 @@
 namespace rgbds::app::test_support {
 
 // OpenCV's own worker pool is not what these tests are about (and is not instrumented for
-// ThreadSanitizer): its parallel loops run on the calling thread. Call from a test environment.
-inline void SerialOpenCv() { cv::setNumThreads(0); }
+// ThreadSanitizer): its parallel loops run on the calling thread, from a global test environment
+// that including this header registers once per executable (an inline variable: one instance
+// however many of its files include it).
+class SerialOpenCvEnvironment : public ::testing::Environment {
+ public:
+  void SetUp() override { cv::setNumThreads(0); }
+};
+inline ::testing::Environment* const kSerialOpenCvEnvironment =
+    ::testing::AddGlobalTestEnvironment(new SerialOpenCvEnvironment);
 
 inline const slam::test_support::SyntheticSequence& Sequence() {
   static const slam::test_support::SyntheticSequence sequence;

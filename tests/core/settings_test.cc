@@ -98,6 +98,7 @@ TEST(Settings, ReadsOrbSlam3FileUnchanged) {
   // Defaults of this project's sections.
   EXPECT_EQ(settings.gaussian.pyramid_levels, 3);
   EXPECT_DOUBLE_EQ(settings.gaussian.lambda_rgb, 0.2);
+  EXPECT_EQ(settings.gaussian.keyframe_image_cache_mb, 1024);
   EXPECT_EQ(settings.dataset.layout, "auto");
   EXPECT_DOUBLE_EQ(settings.eval.max_time_difference, 0.02);
   EXPECT_EQ(settings.eval.protocol, "");  // every-5 and non-keyframes side by side
@@ -110,13 +111,15 @@ TEST(Settings, ReadsProjectSectionsAndRescale) {
       "Camera.newWidth: 320\nCamera.newHeight: 240\nDataset.layout: \"tum\"\n"
       "Dataset.maxTimeDifference: 0.03\nGaussian.pyramidLevels: 2\nGaussian.useSemantic: 0\n"
       "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\nEval.alignment: \"sim3\"\n"
-      "Eval.rpeDistanceDelta: 0.5\nEval.rpeAllPairs: 1\nEval.lpipsModel: \"lpips.onnx\"\n";
+      "Eval.rpeDistanceDelta: 0.5\nEval.rpeAllPairs: 1\nEval.lpipsModel: \"lpips.onnx\"\n"
+      "Gaussian.keyframeImageCacheMB: 100\n";
   const Settings settings = ParseSettings(text, "x.yaml");
   EXPECT_EQ(settings.dataset.layout, "tum");
   EXPECT_DOUBLE_EQ(settings.dataset.max_time_difference, 0.03);
   EXPECT_EQ(settings.gaussian.pyramid_levels, 2);
   EXPECT_FALSE(settings.gaussian.use_semantic);
   EXPECT_DOUBLE_EQ(settings.gaussian.lambda_rgb, 0.3);
+  EXPECT_EQ(settings.gaussian.keyframe_image_cache_mb, 100);
   EXPECT_EQ(settings.eval.protocol, "non-keyframes");
   EXPECT_EQ(settings.eval.alignment, "sim3");
   EXPECT_DOUBLE_EQ(settings.eval.rpe_distance_delta, 0.5);
@@ -211,6 +214,10 @@ INSTANTIATE_TEST_SUITE_P(
                 "Gaussian.depthWeight"},
         BadCase{"zero_seed_stride", "Gaussian.seedStride", "Gaussian.seedStride: 0",
                 "Gaussian.seedStride"},
+        BadCase{"zero_image_cache", "Gaussian.keyframeImageCacheMB",
+                "Gaussian.keyframeImageCacheMB: 0", "Gaussian.keyframeImageCacheMB"},
+        BadCase{"negative_image_cache", "Gaussian.keyframeImageCacheMB",
+                "Gaussian.keyframeImageCacheMB: -5", "Gaussian.keyframeImageCacheMB"},
         BadCase{"no_keyframe_rule", "Gaussian.keyframeEvery", "Gaussian.keyframeEvery: 0",
                 "keyframeEvery"},
         BadCase{"bad_protocol", "Eval.protocol", "Eval.protocol: \"every-0\"", "Eval.protocol"},

@@ -28,10 +28,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kWidth = 400;  // wider than the report's 320 px: images are downscaled
-constexpr int kHeight = 240;
-constexpr int kFrames = 10;
-constexpr double kFps = 30.0;
+constexpr int kReportWidth = 400;  // wider than the report's 320 px: images are downscaled
+constexpr int kReportHeight = 240;
+constexpr int kReportFrames = 10;
+constexpr double kReportFps = 30.0;
 constexpr const char* kImagePrefix = "<img src=\"data:image/png;base64,";
 
 std::size_t Count(const std::string& text, const std::string& part) {
@@ -136,36 +136,36 @@ class HtmlReportTest : public ::testing::Test {
     std::ofstream poses(dataset_dir_ / "traj_w_c.txt");
     poses.precision(17);
     Trajectory truth;
-    for (int i = 0; i < kFrames; ++i) {
+    for (int i = 0; i < kReportFrames; ++i) {
       // A walk along x and z (the top view is the x-z plane), little height change.
       const Pose T_world_cam =
           MakePose(Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * i, Eigen::Vector3d::UnitY())),
                    Eigen::Vector3d(0.2 * i, 0.01 * std::sin(i), 0.5 * std::sin(0.5 * i)));
-      truth.push_back({i / kFps, T_world_cam});
+      truth.push_back({i / kReportFps, T_world_cam});
       const Eigen::Matrix4d matrix = T_world_cam.matrix();
       for (int k = 0; k < 16; ++k) poses << matrix(k / 4, k % 4) << (k == 15 ? "\n" : " ");
 
-      cv::Mat rgb(kHeight, kWidth, CV_8UC3);
-      for (int v = 0; v < kHeight; ++v) {
-        for (int u = 0; u < kWidth; ++u) {
+      cv::Mat rgb(kReportHeight, kReportWidth, CV_8UC3);
+      for (int v = 0; v < kReportHeight; ++v) {
+        for (int u = 0; u < kReportWidth; ++u) {
           rgb.at<cv::Vec3b>(v, u) = cv::Vec3b(grey(random), grey(random), grey(random));
         }
       }
       WriteRgbImage(dataset_dir_ / "rgb" / fmt::format("rgb_{}.png", i), rgb);
-      cv::Mat depth(kHeight, kWidth, CV_32FC1, cv::Scalar(1.5f));
+      cv::Mat depth(kReportHeight, kReportWidth, CV_32FC1, cv::Scalar(1.5f));
       depth(cv::Rect(0, 0, 40, 40)) = 0.0f;
       WriteDepthImage(dataset_dir_ / "depth" / fmt::format("depth_{}.png", i), depth, 1000.0);
-      cv::Mat labels(kHeight, kWidth, CV_8UC1, cv::Scalar(2));
-      labels(cv::Rect(0, 0, kWidth / 2, kHeight)) = 1;
+      cv::Mat labels(kReportHeight, kReportWidth, CV_8UC1, cv::Scalar(2));
+      labels(cv::Rect(0, 0, kReportWidth / 2, kReportHeight)) = 1;
       WriteLabelImage(dataset_dir_ / "semantic_class" / fmt::format("semantic_class_{}.png", i),
                       labels);
 
       WriteRgbImage(run_dir_ / "renders" / fmt::format("rgb_{}.png", i),
                     rgb + cv::Scalar(10, 10, 10));
       WriteDepthImage(run_dir_ / "renders" / fmt::format("depth_{}.png", i),
-                      cv::Mat(kHeight, kWidth, CV_32FC1, cv::Scalar(1.6f)), 1000.0);
-      cv::Mat semantic(kHeight, kWidth, CV_8UC3, cv::Scalar(0, 0, 200));
-      semantic(cv::Rect(0, 0, kWidth / 2, kHeight)) = cv::Scalar(200, 0, 0);
+                      cv::Mat(kReportHeight, kReportWidth, CV_32FC1, cv::Scalar(1.6f)), 1000.0);
+      cv::Mat semantic(kReportHeight, kReportWidth, CV_8UC3, cv::Scalar(0, 0, 200));
+      semantic(cv::Rect(0, 0, kReportWidth / 2, kReportHeight)) = cv::Scalar(200, 0, 0);
       WriteRgbImage(run_dir_ / "renders" / fmt::format("semantic_{}.png", i), semantic);
     }
     poses.close();
@@ -330,7 +330,7 @@ TEST_F(HtmlReportTest, PartialRendersAndTimingShowWhatThereIs) {
   fs::create_directories(run_dir_ / "renders");
   for (int frame : {2, 7}) {
     WriteRgbImage(run_dir_ / "renders" / fmt::format("rgb_{}.png", frame),
-                  cv::Mat(kHeight, kWidth, CV_8UC3, cv::Scalar(90, 90, 90)));
+                  cv::Mat(kReportHeight, kReportWidth, CV_8UC3, cv::Scalar(90, 90, 90)));
   }
   // Files that are not renders of a frame of the dataset are no frames.
   WriteRgbImage(run_dir_ / "renders" / "rgb_99.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1)));

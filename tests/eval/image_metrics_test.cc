@@ -7,18 +7,14 @@
 #include <gtest/gtest.h>
 
 #include "expect_error.h"
+#include "random_image.h"
 
 #include "rgbds/core/error.h"
 
 namespace rgbds {
 namespace {
 
-cv::Mat RandomImage(int width, int height, std::uint64_t seed) {
-  cv::Mat image(height, width, CV_8UC3);
-  cv::RNG rng(seed);
-  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
-  return image;
-}
+using test::RandomImage;
 
 // `image` plus uniform noise in [-amplitude, amplitude], saturated to 0..255.
 cv::Mat NoisyCopy(const cv::Mat& image, int amplitude, std::uint64_t seed) {

@@ -7,6 +7,7 @@
 
 #include "expect_error.h"
 #include "onnx_test_model.h"
+#include "random_image.h"
 #include "rgbds/core/error.h"
 
 namespace rgbds {
@@ -33,12 +34,7 @@ class LpipsModelTest : public ::testing::Test {
   fs::path folder_;
 };
 
-cv::Mat RandomImage(int width, int height, std::uint64_t seed) {
-  cv::Mat image(height, width, CV_8UC3);
-  cv::RNG rng(seed);
-  rng.fill(image, cv::RNG::UNIFORM, 0, 256);
-  return image;
-}
+using test::RandomImage;
 
 // Mean over pixels and channels of f(u, v), u and v the two images on LPIPS' [-1, 1] scale.
 template <typename Function>

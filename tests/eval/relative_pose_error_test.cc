@@ -5,11 +5,10 @@
 #include <gtest/gtest.h>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 
 namespace rgbds {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 using Pairs = std::vector<std::pair<std::size_t, std::size_t>>;
 
@@ -18,7 +17,7 @@ Eigen::Matrix3d Rotation(double angle, const Eigen::Vector3d& axis) {
 }
 
 // Poses at 10 Hz; rotations that change from pose to pose about changing axes.
-Trajectory MakeTrajectory(const std::vector<Eigen::Vector3d>& positions) {
+Trajectory RotatingTrajectory(const std::vector<Eigen::Vector3d>& positions) {
   Trajectory trajectory;
   for (std::size_t i = 0; i < positions.size(); ++i) {
     const double s = static_cast<double>(i);
@@ -35,7 +34,7 @@ std::vector<Eigen::Vector3d> Line(int count, double step) {
   return positions;
 }
 
-RelativePoseErrorOptions Frames(double delta, bool all_pairs = false) {
+RelativePoseErrorOptions FramesApart(double delta, bool all_pairs = false) {
   RelativePoseErrorOptions options;
   options.delta = delta;
   options.all_pairs = all_pairs;
@@ -53,8 +52,8 @@ RelativePoseErrorOptions Metres(double delta, bool all_pairs = false) {
 TEST(RelativePoseError, TooLongStepsGiveTheStepErrorPerPair) {
   // Ground truth moves 1 m along x per frame, the estimate 1.1 m, with the same rotations: every
   // relative translation is 0.1 m too long, whatever the rotations are.
-  const Trajectory truth = MakeTrajectory(Line(8, 1.0));
-  const Trajectory estimate = MakeTrajectory(Line(8, 1.1));
+  const Trajectory truth = RotatingTrajectory(Line(8, 1.0));
+  const Trajectory estimate = RotatingTrajectory(Line(8, 1.1));
   const RelativePoseError rpe =
       ComputeRelativePoseError(estimate, truth, AssociateByTimestamp(estimate, truth));
   ASSERT_EQ(rpe.pairs.size(), 7u);
@@ -75,7 +74,7 @@ TEST(RelativePoseError, ExtraYawPerFrameIsTheRotationError) {
   const double theta = 0.7 * kPi / 180.0;
   std::vector<Eigen::Vector3d> positions;
   for (int i = 0; i < 10; ++i) positions.emplace_back(0.3 * i, 1.0 - 0.1 * i, 0.5 + 0.05 * i * i);
-  const Trajectory truth = MakeTrajectory(positions);
+  const Trajectory truth = RotatingTrajectory(positions);
   Trajectory estimate = truth;
   for (std::size_t i = 0; i < estimate.size(); ++i) {
     const Pose yaw = MakePose(Rotation(theta * static_cast<double>(i), Eigen::Vector3d::UnitZ()),
@@ -85,7 +84,7 @@ TEST(RelativePoseError, ExtraYawPerFrameIsTheRotationError) {
   const Association association = AssociateByTimestamp(estimate, truth);
   for (const int delta : {1, 3}) {
     const RelativePoseError rpe =
-        ComputeRelativePoseError(estimate, truth, association, Frames(delta));
+        ComputeRelativePoseError(estimate, truth, association, FramesApart(delta));
     ASSERT_FALSE(rpe.pairs.empty());
     for (std::size_t k = 0; k < rpe.pairs.size(); ++k) {
       EXPECT_NEAR(rpe.rotation_errors_deg[k], 0.7 * delta, 1e-9);
@@ -103,8 +102,8 @@ TEST(RelativePoseError, InvariantToGlobalRigidMotions) {
     noisy.push_back(positions.back() + 0.01 * Eigen::Vector3d(std::sin(7.0 * i), std::cos(5.0 * i),
                                                               std::sin(3.0 * i)));
   }
-  const Trajectory truth = MakeTrajectory(positions);
-  Trajectory estimate = MakeTrajectory(noisy);
+  const Trajectory truth = RotatingTrajectory(positions);
+  Trajectory estimate = RotatingTrajectory(noisy);
   for (std::size_t i = 0; i < estimate.size(); ++i) {
     estimate[i].T_world_cam.linear() =
         estimate[i].T_world_cam.linear() * Rotation(0.01 * std::sin(2.0 * i), {1, 1, 0});
@@ -117,7 +116,8 @@ TEST(RelativePoseError, InvariantToGlobalRigidMotions) {
   for (StampedPose& pose : moved_truth) pose.T_world_cam = other_motion * pose.T_world_cam;
 
   const Association association = AssociateByTimestamp(estimate, truth);
-  for (const RelativePoseErrorOptions& options : {Frames(1), Frames(4, true), Metres(0.3)}) {
+  for (const RelativePoseErrorOptions& options :
+       {FramesApart(1), FramesApart(4, true), Metres(0.3)}) {
     const RelativePoseError original =
         ComputeRelativePoseError(estimate, truth, association, options);
     const RelativePoseError moved =
@@ -136,16 +136,16 @@ TEST(RelativePoseError, InvariantToGlobalRigidMotions) {
 TEST(RelativePoseError, FrameDeltaPairs) {
   const std::vector<Eigen::Vector3d> seven = Line(7, 1.0);
   // evo's consecutive pairs: (0, d), (d, 2d), ...
-  EXPECT_EQ(SelectRelativePosePairs(seven, Frames(2)), (Pairs{{0, 2}, {2, 4}, {4, 6}}));
-  EXPECT_EQ(SelectRelativePosePairs(seven, Frames(4)), (Pairs{{0, 4}}));
-  EXPECT_EQ(SelectRelativePosePairs(seven, Frames(2, true)),
+  EXPECT_EQ(SelectRelativePosePairs(seven, FramesApart(2)), (Pairs{{0, 2}, {2, 4}, {4, 6}}));
+  EXPECT_EQ(SelectRelativePosePairs(seven, FramesApart(4)), (Pairs{{0, 4}}));
+  EXPECT_EQ(SelectRelativePosePairs(seven, FramesApart(2, true)),
             (Pairs{{0, 2}, {1, 3}, {2, 4}, {3, 5}, {4, 6}}));
-  EXPECT_TRUE(SelectRelativePosePairs(seven, Frames(7)).empty());
+  EXPECT_TRUE(SelectRelativePosePairs(seven, FramesApart(7)).empty());
 
-  const Trajectory truth = MakeTrajectory(Line(7, 1.0));
-  const Trajectory estimate = MakeTrajectory(Line(7, 1.1));
+  const Trajectory truth = RotatingTrajectory(Line(7, 1.0));
+  const Trajectory estimate = RotatingTrajectory(Line(7, 1.1));
   const RelativePoseError rpe = ComputeRelativePoseError(
-      estimate, truth, AssociateByTimestamp(estimate, truth), Frames(2, true));
+      estimate, truth, AssociateByTimestamp(estimate, truth), FramesApart(2, true));
   ASSERT_EQ(rpe.translation_errors.size(), 5u);
   for (double error : rpe.translation_errors) EXPECT_NEAR(error, 0.2, 1e-12);
 }
@@ -164,8 +164,8 @@ TEST(RelativePoseError, DistanceDeltaPairsOnEvenSteps) {
   EXPECT_TRUE(SelectRelativePosePairs(ten, Metres(9.5, true)).empty());
   EXPECT_TRUE(SelectRelativePosePairs(ten, Metres(5.0)).empty());  // one anchor, at 5
 
-  const Trajectory truth = MakeTrajectory(Line(10, 1.0));
-  const Trajectory estimate = MakeTrajectory(Line(10, 1.1));
+  const Trajectory truth = RotatingTrajectory(Line(10, 1.0));
+  const Trajectory estimate = RotatingTrajectory(Line(10, 1.1));
   const RelativePoseError rpe =
       ComputeRelativePoseError(estimate, truth, AssociateByTimestamp(estimate, truth), Metres(2.5));
   ASSERT_EQ(rpe.translation_errors.size(), 2u);
@@ -187,8 +187,8 @@ TEST(RelativePoseError, DistanceDeltaPairsOnUnevenSteps) {
 
 TEST(RelativePoseError, DistancePairsFollowTheReferencePath) {
   // The estimate covers three times the distance; the pairs are those of the reference.
-  const Trajectory truth = MakeTrajectory(Line(10, 1.0));
-  const Trajectory estimate = MakeTrajectory(Line(10, 3.0));
+  const Trajectory truth = RotatingTrajectory(Line(10, 1.0));
+  const Trajectory estimate = RotatingTrajectory(Line(10, 3.0));
   const RelativePoseError rpe =
       ComputeRelativePoseError(estimate, truth, AssociateByTimestamp(estimate, truth), Metres(2.5));
   EXPECT_EQ(rpe.pairs, (Pairs{{3, 6}, {6, 9}}));
@@ -196,9 +196,9 @@ TEST(RelativePoseError, DistancePairsFollowTheReferencePath) {
 }
 
 TEST(RelativePoseError, PairsIndexTheAssociation) {
-  const Trajectory truth = MakeTrajectory(Line(5, 1.0));
+  const Trajectory truth = RotatingTrajectory(Line(5, 1.0));
   // Two unmatched estimates first (far in time), then the truth's times with 1.1 m steps.
-  Trajectory estimate = MakeTrajectory(Line(5, 1.1));
+  Trajectory estimate = RotatingTrajectory(Line(5, 1.1));
   estimate.insert(estimate.begin(), {{-20.0, Pose::Identity()}, {-10.0, Pose::Identity()}});
   const Association association = AssociateByTimestamp(estimate, truth);
   ASSERT_EQ(association.size(), 5u);
@@ -209,24 +209,24 @@ TEST(RelativePoseError, PairsIndexTheAssociation) {
 }
 
 TEST(RelativePoseError, NoPairsIsNotAnError) {
-  const Trajectory truth = MakeTrajectory(Line(3, 1.0));
+  const Trajectory truth = RotatingTrajectory(Line(3, 1.0));
   const RelativePoseError rpe =
-      ComputeRelativePoseError(truth, truth, AssociateByTimestamp(truth, truth), Frames(5));
+      ComputeRelativePoseError(truth, truth, AssociateByTimestamp(truth, truth), FramesApart(5));
   EXPECT_TRUE(rpe.pairs.empty());
   EXPECT_EQ(rpe.translation.count, 0u);
   EXPECT_EQ(rpe.options.delta, 5.0);
 }
 
 TEST(RelativePoseError, OptionsAreChecked) {
-  EXPECT_NO_THROW(Frames(3).Check());
-  EXPECT_THROW(Frames(0).Check(), Error);
-  EXPECT_THROW(Frames(1.5).Check(), Error);
+  EXPECT_NO_THROW(FramesApart(3).Check());
+  EXPECT_THROW(FramesApart(0).Check(), Error);
+  EXPECT_THROW(FramesApart(1.5).Check(), Error);
   EXPECT_THROW(Metres(0.0).Check(), Error);
   EXPECT_THROW(Metres(-1.0).Check(), Error);
   EXPECT_THROW(Metres(std::nan("")).Check(), Error);
-  const Trajectory truth = MakeTrajectory(Line(3, 1.0));
+  const Trajectory truth = RotatingTrajectory(Line(3, 1.0));
   EXPECT_THROW(
-      ComputeRelativePoseError(truth, truth, AssociateByTimestamp(truth, truth), Frames(0.5)),
+      ComputeRelativePoseError(truth, truth, AssociateByTimestamp(truth, truth), FramesApart(0.5)),
       Error);
 }
 

@@ -39,14 +39,14 @@ Trajectory TooLongEstimate(const Pose& T_estimate_reference) {
   return estimate;
 }
 
-Pose SomeMotion() {
+Pose SomeRigidMotion() {
   return MakePose(Eigen::Matrix3d(Eigen::AngleAxisd(1.2, Eigen::Vector3d(1, 2, 3).normalized())),
                   Eigen::Vector3d(-4, 5, 0.5));
 }
 
 TEST(EvaluateTrajectory, HandComputedSe3Case) {
   const Trajectory reference = Reference();
-  const Trajectory estimate = TooLongEstimate(SomeMotion());
+  const Trajectory estimate = TooLongEstimate(SomeRigidMotion());
   TrajectoryEvaluationOptions options;
   options.rpe_distance_delta = 0.25;
   const TrajectoryEvaluation evaluation = EvaluateTrajectory(estimate, reference, options);
@@ -90,7 +90,7 @@ TEST(EvaluateTrajectory, HandComputedSe3Case) {
 
 TEST(EvaluateTrajectory, Sim3ScalesTheEstimateForRpeToo) {
   const Trajectory reference = Reference();
-  const Trajectory estimate = TooLongEstimate(SomeMotion());
+  const Trajectory estimate = TooLongEstimate(SomeRigidMotion());
   TrajectoryEvaluationOptions options;
   options.alignment = AlignmentKind::kSim3;
   const TrajectoryEvaluation evaluation = EvaluateTrajectory(estimate, reference, options);

@@ -19,6 +19,10 @@ rgbds_test(rgbds_gaussian_mapping_thread_tests
 rgbds_test(rgbds_gaussian_mapper_tests
   SOURCES gaussian_mapper_test.cc
   DEPS rgbds_gaussian rgbds_synth rgbds_eval)
+# The mapper's keyframe image cache (budget, release and reload).
+rgbds_test(rgbds_gaussian_keyframe_image_cache_tests
+  SOURCES keyframe_image_cache_test.cc
+  DEPS rgbds_gaussian)
 # Saving and restoring the Gaussian map (gaussians.bin of the map database).
 rgbds_test(rgbds_gaussian_map_io_tests
   SOURCES gaussian_map_io_test.cc

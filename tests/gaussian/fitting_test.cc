@@ -12,7 +12,7 @@
 namespace rgbds {
 namespace {
 
-double Psnr(const FloatImage& a, const FloatImage& b) {
+double ImagePsnr(const FloatImage& a, const FloatImage& b) {
   double squared = 0.0;
   for (std::size_t i = 0; i < a.data.size(); ++i) {
     const double difference = a.data[i] - b.data[i];
@@ -77,8 +77,8 @@ TEST(Fitting, RecoversARenderedTargetFromNoisyParameters) {
   GaussianGradients gradients;
 
   rasterizer->Forward(model, view, &rendered);
-  const double initial_psnr = Psnr(rendered.rgb, target.rgb);
-  const double initial_semantic_psnr = Psnr(rendered.semantic, target.semantic);
+  const double initial_psnr = ImagePsnr(rendered.rgb, target.rgb);
+  const double initial_semantic_psnr = ImagePsnr(rendered.semantic, target.semantic);
   double first_loss = 0.0;
   double last_loss = 0.0;
   constexpr int kIterations = 300;
@@ -93,8 +93,8 @@ TEST(Fitting, RecoversARenderedTargetFromNoisyParameters) {
     adam.Step(&model, gradients);
   }
   rasterizer->Forward(model, view, &rendered);
-  const double final_psnr = Psnr(rendered.rgb, target.rgb);
-  const double final_semantic_psnr = Psnr(rendered.semantic, target.semantic);
+  const double final_psnr = ImagePsnr(rendered.rgb, target.rgb);
+  const double final_semantic_psnr = ImagePsnr(rendered.semantic, target.semantic);
   RecordProperty("initial_psnr", std::to_string(initial_psnr));
   RecordProperty("final_psnr", std::to_string(final_psnr));
   EXPECT_LT(last_loss, 0.25 * first_loss);

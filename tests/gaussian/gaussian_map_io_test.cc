@@ -24,9 +24,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kWidth = 80;
-constexpr int kHeight = 60;
-const PinholeCamera kCamera(kWidth, kHeight, 60.0, 60.0, 39.5, 29.5);
+constexpr int kMapIoWidth = 80;
+constexpr int kMapIoHeight = 60;
+const PinholeCamera kMapIoCamera(kMapIoWidth, kMapIoHeight, 60.0, 60.0, 39.5, 29.5);
 constexpr float kPlaneDepth = 2.0f;
 
 // A camera at x = `offset` looking along +z at a textured plane z = 2 (its images are consistent
@@ -35,15 +35,15 @@ Pose CameraPose(double offset) {
   return MakePose(Eigen::Matrix3d::Identity(), Eigen::Vector3d(offset, 0.02 * offset, 0.0));
 }
 
-ImagePyramidInput PlaneImages(const Pose& T_world_cam) {
+ImagePyramidInput PlaneAt(const Pose& T_world_cam) {
   ImagePyramidInput images;
-  images.rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
-  images.depth = cv::Mat(kHeight, kWidth, CV_32FC1, cv::Scalar(kPlaneDepth));
-  images.semantic_rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
-  for (int v = 0; v < kHeight; ++v) {
-    for (int u = 0; u < kWidth; ++u) {
+  images.rgb = cv::Mat(kMapIoHeight, kMapIoWidth, CV_8UC3);
+  images.depth = cv::Mat(kMapIoHeight, kMapIoWidth, CV_32FC1, cv::Scalar(kPlaneDepth));
+  images.semantic_rgb = cv::Mat(kMapIoHeight, kMapIoWidth, CV_8UC3);
+  for (int v = 0; v < kMapIoHeight; ++v) {
+    for (int u = 0; u < kMapIoWidth; ++u) {
       const Eigen::Vector3d p_world =
-          T_world_cam * kCamera.BackProject(Eigen::Vector2d(u, v), kPlaneDepth);
+          T_world_cam * kMapIoCamera.BackProject(Eigen::Vector2d(u, v), kPlaneDepth);
       const double x = p_world.x();
       const double y = p_world.y();
       const bool dark =
@@ -59,7 +59,7 @@ ImagePyramidInput PlaneImages(const Pose& T_world_cam) {
   return images;
 }
 
-GaussianMapperOptions TestOptions() {
+GaussianMapperOptions MapIoOptions() {
   GaussianMapperOptions options;
   options.threads = 1;
   options.seeding.stride = 4;
@@ -72,10 +72,10 @@ const std::vector<double> kKeyframeOffsets = {0.0, 0.15, -0.12};
 
 // A mapper with three keyframes trained for `iterations` (densified twice at 25).
 std::unique_ptr<GaussianMapper> TrainedMapper(int iterations = 25) {
-  auto mapper = std::make_unique<GaussianMapper>(kCamera, TestOptions());
+  auto mapper = std::make_unique<GaussianMapper>(kMapIoCamera, MapIoOptions());
   for (std::size_t k = 0; k < kKeyframeOffsets.size(); ++k) {
     const Pose pose = CameraPose(kKeyframeOffsets[k]);
-    mapper->AddKeyframe(static_cast<std::uint32_t>(10 + k), pose, PlaneImages(pose));
+    mapper->AddKeyframe(static_cast<std::uint32_t>(10 + k), pose, PlaneAt(pose));
   }
   mapper->Train(iterations);
   return mapper;
@@ -83,16 +83,12 @@ std::unique_ptr<GaussianMapper> TrainedMapper(int iterations = 25) {
 
 // Images of a saved keyframe, as a caller reloading them from the dataset would supply.
 ImagePyramidInput ImagesOf(const GaussianKeyframeState& keyframe) {
-  return PlaneImages(keyframe.T_world_cam);
+  return PlaneAt(keyframe.T_world_cam);
 }
 
-::testing::Environment* const kScratchEnvironment =
-    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_gaussian_map_io"));
-const test::ScratchRoot& Scratch() {
-  return *static_cast<const test::ScratchRoot*>(kScratchEnvironment);
-}
+const test::ScratchRoot& kMapIoScratch = test::RegisterScratchRoot("rgbds_gaussian_map_io");
 
-fs::path TestFolder(const std::string& name) { return Scratch().Folder(name); }
+fs::path MapIoFolder(const std::string& name) { return kMapIoScratch.Folder(name); }
 
 using test::ErrorOf;
 using test::ExpectContains;
@@ -156,7 +152,7 @@ TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
   const auto mapper = TrainedMapper();
   ASSERT_GT(mapper->model().size(), 100u);
   ASSERT_GT(mapper->stats().cloned + mapper->stats().split, 0u) << "densification was not tested";
-  const fs::path path = TestFolder("exact") / kGaussianMapFile;
+  const fs::path path = MapIoFolder("exact") / kGaussianMapFile;
   const GaussianMapInfo written = SaveGaussianMap(*mapper, path);
   EXPECT_EQ(written.gaussians, mapper->model().size());
   EXPECT_EQ(written.keyframes, 3u);
@@ -168,9 +164,9 @@ TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
   EXPECT_EQ(data.info.keyframes, 3u);
   EXPECT_EQ(data.info.sh_degree, 0);
   EXPECT_TRUE(data.info.has_training_state);
-  EXPECT_EQ(data.camera.width(), kWidth);
-  EXPECT_EQ(data.camera.fx(), kCamera.fx());
-  EXPECT_EQ(data.camera.cy(), kCamera.cy());
+  EXPECT_EQ(data.camera.width(), kMapIoWidth);
+  EXPECT_EQ(data.camera.fx(), kMapIoCamera.fx());
+  EXPECT_EQ(data.camera.cy(), kMapIoCamera.cy());
   ExpectSameModel(data.model, mapper->model());
   ExpectSameKeyframes(data.keyframes, mapper->KeyframeStates());
   ASSERT_TRUE(data.training.has_value());
@@ -185,13 +181,13 @@ TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
 }
 
 TEST(GaussianMapIo, HigherShDegreesRoundTrip) {
-  GaussianMapperOptions options = TestOptions();
+  GaussianMapperOptions options = MapIoOptions();
   options.sh_degree = 2;
-  GaussianMapper mapper(kCamera, options);
-  mapper.AddKeyframe(3, CameraPose(0.0), PlaneImages(CameraPose(0.0)));
+  GaussianMapper mapper(kMapIoCamera, options);
+  mapper.AddKeyframe(3, CameraPose(0.0), PlaneAt(CameraPose(0.0)));
   mapper.Train(5);
   ASSERT_EQ(mapper.model().sh_rest.size(), mapper.model().size() * 3 * 8);
-  const fs::path path = TestFolder("sh") / kGaussianMapFile;
+  const fs::path path = MapIoFolder("sh") / kGaussianMapFile;
   SaveGaussianMap(mapper, path);
   const GaussianMapData data = ReadGaussianMap(path);
   EXPECT_EQ(data.info.sh_degree, 2);
@@ -200,10 +196,10 @@ TEST(GaussianMapIo, HigherShDegreesRoundTrip) {
 
 TEST(GaussianMapIo, RestoredMapperRendersIdenticallyAndKeepsItsCounts) {
   const auto original = TrainedMapper();
-  const fs::path path = TestFolder("restore") / kGaussianMapFile;
+  const fs::path path = MapIoFolder("restore") / kGaussianMapFile;
   SaveGaussianMap(*original, path);
 
-  GaussianMapper restored(kCamera, TestOptions());
+  GaussianMapper restored(kMapIoCamera, MapIoOptions());
   RestoreGaussianMapper(ReadGaussianMap(path), ImagesOf, &restored);
   const GaussianMapperStats a = original->stats();
   const GaussianMapperStats b = restored.stats();
@@ -221,7 +217,7 @@ TEST(GaussianMapIo, RestoredMapperRendersIdenticallyAndKeepsItsCounts) {
 
   // A view between the keyframes, at full resolution and at a pyramid level.
   const Pose view = CameraPose(0.05);
-  for (const PinholeCamera& camera : {kCamera, kCamera.PyramidLevel(1)}) {
+  for (const PinholeCamera& camera : {kMapIoCamera, kMapIoCamera.PyramidLevel(1)}) {
     RenderOutput expected;
     RenderOutput actual;
     original->Render(camera, view, &expected);
@@ -232,9 +228,9 @@ TEST(GaussianMapIo, RestoredMapperRendersIdenticallyAndKeepsItsCounts) {
   // The model alone (render --map): a plain rasterizer over it gives the same images.
   PinholeCamera saved_camera;
   const GaussianModel model = ReadGaussianMapModel(path, &saved_camera);
-  EXPECT_EQ(saved_camera.width(), kWidth);
+  EXPECT_EQ(saved_camera.width(), kMapIoWidth);
   EXPECT_EQ(model.size(), original->model().size());
-  const auto rasterizer = MakeCpuRasterizer(TestOptions().rasterizer);
+  const auto rasterizer = MakeCpuRasterizer(MapIoOptions().rasterizer);
   RenderOutput expected;
   RenderOutput actual;
   original->Render(saved_camera, view, &expected);
@@ -244,9 +240,9 @@ TEST(GaussianMapIo, RestoredMapperRendersIdenticallyAndKeepsItsCounts) {
 
 TEST(GaussianMapIo, ContinuedTrainingIsExactlyTheOriginalsContinuation) {
   const auto original = TrainedMapper();
-  const fs::path path = TestFolder("continue") / kGaussianMapFile;
+  const fs::path path = MapIoFolder("continue") / kGaussianMapFile;
   SaveGaussianMap(*original, path);
-  GaussianMapper restored(kCamera, TestOptions());
+  GaussianMapper restored(kMapIoCamera, MapIoOptions());
   RestoreGaussianMapper(ReadGaussianMap(path), ImagesOf, &restored);
 
   // The model, the optimiser's step and moments, the densification statistics and the sampler
@@ -273,20 +269,20 @@ TEST(GaussianMapIo, ContinuedTrainingIsExactlyTheOriginalsContinuation) {
 }
 
 TEST(GaussianMapIo, EmptyMapperRoundTrips) {
-  GaussianMapper mapper(kCamera, TestOptions());
-  const fs::path path = TestFolder("empty") / kGaussianMapFile;
+  GaussianMapper mapper(kMapIoCamera, MapIoOptions());
+  const fs::path path = MapIoFolder("empty") / kGaussianMapFile;
   SaveGaussianMap(mapper, path);
   const GaussianMapData data = ReadGaussianMap(path);
   EXPECT_EQ(data.info.gaussians, 0u);
   EXPECT_EQ(data.info.keyframes, 0u);
-  GaussianMapper restored(kCamera, TestOptions());
+  GaussianMapper restored(kMapIoCamera, MapIoOptions());
   RestoreGaussianMapper(data, ImagesOf, &restored);
   EXPECT_EQ(restored.stats().gaussians, 0u);
 }
 
 TEST(GaussianMapIo, RefusesTruncatedCorruptForeignAndNewerFiles) {
   const auto mapper = TrainedMapper(5);
-  const fs::path folder = TestFolder("refuse");
+  const fs::path folder = MapIoFolder("refuse");
   const fs::path good = folder / kGaussianMapFile;
   SaveGaussianMap(*mapper, good);
   const std::vector<std::uint8_t> bytes = ReadBytes(good);
@@ -336,26 +332,27 @@ TEST(GaussianMapIo, RefusesTruncatedCorruptForeignAndNewerFiles) {
 
 TEST(GaussianMapIo, RestoreRefusesAMapperThatDoesNotFit) {
   const auto mapper = TrainedMapper(5);
-  const fs::path path = TestFolder("mismatch") / kGaussianMapFile;
+  const fs::path path = MapIoFolder("mismatch") / kGaussianMapFile;
   SaveGaussianMap(*mapper, path);
   const GaussianMapData data = ReadGaussianMap(path);
 
-  GaussianMapper other_camera(kCamera.Resized(2 * kWidth, 2 * kHeight), TestOptions());
+  GaussianMapper other_camera(kMapIoCamera.Resized(2 * kMapIoWidth, 2 * kMapIoHeight),
+                              MapIoOptions());
   ExpectContains(ErrorOf([&] { RestoreGaussianMapper(data, ImagesOf, &other_camera); }),
                  "saved with camera 80x60");
 
-  GaussianMapperOptions options = TestOptions();
+  GaussianMapperOptions options = MapIoOptions();
   options.sh_degree = 1;
-  GaussianMapper other_degree(kCamera, options);
+  GaussianMapper other_degree(kMapIoCamera, options);
   ExpectContains(ErrorOf([&] { RestoreGaussianMapper(data, ImagesOf, &other_degree); }),
                  "SH degree 0");
 
-  GaussianMapper used(kCamera, TestOptions());
-  used.AddKeyframe(1, CameraPose(0.0), PlaneImages(CameraPose(0.0)));
+  GaussianMapper used(kMapIoCamera, MapIoOptions());
+  used.AddKeyframe(1, CameraPose(0.0), PlaneAt(CameraPose(0.0)));
   ExpectContains(ErrorOf([&] { RestoreGaussianMapper(data, ImagesOf, &used); }),
                  "expected a new mapper");
 
-  GaussianMapper wrong_images(kCamera, TestOptions());
+  GaussianMapper wrong_images(kMapIoCamera, MapIoOptions());
   const auto small_images = [](const GaussianKeyframeState&) {
     ImagePyramidInput images;
     images.rgb = cv::Mat(10, 10, CV_8UC3, cv::Scalar(0, 0, 0));

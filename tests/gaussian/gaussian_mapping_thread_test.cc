@@ -14,14 +14,15 @@
 
 #include <gtest/gtest.h>
 
+#include "../support/same_bits.h"
 #include "rgbds/core/error.h"
 
 namespace rgbds {
 namespace {
 
-const PinholeCamera kCamera(32, 24, 30.0, 30.0, 15.5, 11.5);
+const PinholeCamera kThreadCamera(32, 24, 30.0, 30.0, 15.5, 11.5);
 
-GaussianMapperOptions TestOptions() {
+GaussianMapperOptions ThreadTestOptions() {
   GaussianMapperOptions options;
   options.threads = 1;
   options.seed = 7;
@@ -33,18 +34,18 @@ GaussianMapperOptions TestOptions() {
 // A textured wall 2 m ahead; `shift` varies the texture per keyframe.
 ImagePyramidInput MakeImages(int shift) {
   ImagePyramidInput images;
-  images.rgb.create(kCamera.height(), kCamera.width(), CV_8UC3);
-  images.depth.create(kCamera.height(), kCamera.width(), CV_32FC1);
-  images.semantic_rgb.create(kCamera.height(), kCamera.width(), CV_8UC3);
-  for (int v = 0; v < kCamera.height(); ++v) {
-    for (int u = 0; u < kCamera.width(); ++u) {
+  images.rgb.create(kThreadCamera.height(), kThreadCamera.width(), CV_8UC3);
+  images.depth.create(kThreadCamera.height(), kThreadCamera.width(), CV_32FC1);
+  images.semantic_rgb.create(kThreadCamera.height(), kThreadCamera.width(), CV_8UC3);
+  for (int v = 0; v < kThreadCamera.height(); ++v) {
+    for (int u = 0; u < kThreadCamera.width(); ++u) {
       images.rgb.at<cv::Vec3b>(v, u) =
           cv::Vec3b(static_cast<unsigned char>((8 * (u + shift)) % 256),
                     static_cast<unsigned char>((10 * v) % 256),
                     static_cast<unsigned char>(((u + v) % 4) * 60));
       images.depth.at<float>(v, u) = 2.0f;
       images.semantic_rgb.at<cv::Vec3b>(v, u) =
-          u + shift < kCamera.width() / 2 ? cv::Vec3b(200, 30, 30) : cv::Vec3b(30, 30, 200);
+          u + shift < kThreadCamera.width() / 2 ? cv::Vec3b(200, 30, 30) : cv::Vec3b(30, 30, 200);
     }
   }
   return images;
@@ -56,15 +57,12 @@ Pose KeyframePose(int index) {
 }
 
 std::unique_ptr<GaussianMapper> MakeMapper() {
-  return std::make_unique<GaussianMapper>(kCamera, TestOptions());
+  return std::make_unique<GaussianMapper>(kThreadCamera, ThreadTestOptions());
 }
 
-template <typename T>
-bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
-}
+using test::SameBits;
 
-void ExpectSameModel(const GaussianModel& a, const GaussianModel& b) {
+void ExpectBitIdenticalModel(const GaussianModel& a, const GaussianModel& b) {
   ASSERT_EQ(a.size(), b.size());
   EXPECT_TRUE(SameBits(a.position_x, b.position_x));
   EXPECT_TRUE(SameBits(a.position_y, b.position_y));
@@ -145,7 +143,7 @@ TEST(GaussianMappingThread, GivesTheSameMapAsTheMapperDrivenDirectly) {
   options.iterations_per_keyframe = iterations_per_keyframe;
   options.queue_capacity = 2;
   GaussianMappingThread thread(MakeMapper(), options);
-  GaussianMapper direct(kCamera, TestOptions());
+  GaussianMapper direct(kThreadCamera, ThreadTestOptions());
   for (int k = 0; k < 4; ++k) {
     const ImagePyramidInput images = MakeImages(k);
     thread.AddKeyframe(k, KeyframePose(k), images);
@@ -165,7 +163,7 @@ TEST(GaussianMappingThread, GivesTheSameMapAsTheMapperDrivenDirectly) {
       << "the runs should densify, so that the random draws are compared too";
   thread.WithMapper([&direct](GaussianMapper& mapper) {
     EXPECT_EQ(mapper.stats().iterations, direct.stats().iterations);
-    ExpectSameModel(mapper.model(), direct.model());
+    ExpectBitIdenticalModel(mapper.model(), direct.model());
   });
 }
 
@@ -187,7 +185,7 @@ TEST(GaussianMappingThread, PoseUpdateMovesTheKeyframesGaussians) {
   thread.UpdateKeyframePose(0, MakePose(Eigen::Matrix3d::Identity(), shift) * KeyframePose(0));
   thread.Finish(0);
 
-  GaussianMapper direct(kCamera, TestOptions());
+  GaussianMapper direct(kThreadCamera, ThreadTestOptions());
   direct.AddKeyframe(0, KeyframePose(0), MakeImages(0));
   direct.AddKeyframe(1, KeyframePose(3), MakeImages(3));
   direct.UpdateKeyframePose(0, MakePose(Eigen::Matrix3d::Identity(), shift) * KeyframePose(0));
@@ -205,7 +203,7 @@ TEST(GaussianMappingThread, PoseUpdateMovesTheKeyframesGaussians) {
     }
     EXPECT_GT(moved, 0u);
     EXPECT_LT(moved, model.size()) << "keyframe 1 should have seeded Gaussians of its own";
-    ExpectSameModel(model, direct.model());
+    ExpectBitIdenticalModel(model, direct.model());
   });
 }
 
@@ -242,7 +240,7 @@ TEST(GaussianMappingThread, BlocksAProducerOnAFullQueueAndLosesNoKeyframe) {
 }
 
 std::string DuplicateKeyframeMessage() {
-  GaussianMapper mapper(kCamera, TestOptions());
+  GaussianMapper mapper(kThreadCamera, ThreadTestOptions());
   mapper.AddKeyframe(0, KeyframePose(0), MakeImages(0));
   try {
     mapper.AddKeyframe(0, KeyframePose(0), MakeImages(0));

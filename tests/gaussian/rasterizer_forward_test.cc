@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "../../src/gaussian/rasterizer_math.h"
+#include "../support/same_bits.h"
 #include "rasterizer_test_scenes.h"
 #include "reference_renderer.h"
 #include "rgbds/core/error.h"
@@ -182,11 +183,6 @@ TEST(RasterizerForward, TransparentGaussiansAreSkipped) {
   for (float a : output.alpha.data) ASSERT_EQ(a, 0.0f);
 }
 
-template <typename T>
-bool BitwiseEqual(const std::vector<T>& a, const std::vector<T>& b) {
-  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
-}
-
 // Two runs, and runs with other thread counts, give identical bits: tiles write disjoint pixels
 // and gradients are summed per (Gaussian, band of tile rows) in a fixed order.
 TEST(RasterizerDeterminism, RunsAndThreadCountsGiveIdenticalBits) {
@@ -231,21 +227,21 @@ TEST(RasterizerDeterminism, RunsAndThreadCountsGiveIdenticalBits) {
   run(1, &one_thread);
   run(3, &three_threads);
   for (const Run* other : {&second, &one_thread, &three_threads}) {
-    EXPECT_TRUE(BitwiseEqual(first.output.rgb.data, other->output.rgb.data));
-    EXPECT_TRUE(BitwiseEqual(first.output.depth.data, other->output.depth.data));
-    EXPECT_TRUE(BitwiseEqual(first.output.alpha.data, other->output.alpha.data));
-    EXPECT_TRUE(BitwiseEqual(first.output.semantic.data, other->output.semantic.data));
-    EXPECT_TRUE(BitwiseEqual(first.output.contributors, other->output.contributors));
+    EXPECT_TRUE(test::SameBits(first.output.rgb.data, other->output.rgb.data));
+    EXPECT_TRUE(test::SameBits(first.output.depth.data, other->output.depth.data));
+    EXPECT_TRUE(test::SameBits(first.output.alpha.data, other->output.alpha.data));
+    EXPECT_TRUE(test::SameBits(first.output.semantic.data, other->output.semantic.data));
+    EXPECT_TRUE(test::SameBits(first.output.contributors, other->output.contributors));
     const GaussianGradients& a = first.gradients;
     const GaussianGradients& b = other->gradients;
-    EXPECT_TRUE(BitwiseEqual(a.position_x, b.position_x));
-    EXPECT_TRUE(BitwiseEqual(a.position_y, b.position_y));
-    EXPECT_TRUE(BitwiseEqual(a.position_z, b.position_z));
-    EXPECT_TRUE(BitwiseEqual(a.log_radius, b.log_radius));
-    EXPECT_TRUE(BitwiseEqual(a.opacity_logit, b.opacity_logit));
-    EXPECT_TRUE(BitwiseEqual(a.sh_dc, b.sh_dc));
-    EXPECT_TRUE(BitwiseEqual(a.sh_rest, b.sh_rest));
-    EXPECT_TRUE(BitwiseEqual(a.semantic, b.semantic));
+    EXPECT_TRUE(test::SameBits(a.position_x, b.position_x));
+    EXPECT_TRUE(test::SameBits(a.position_y, b.position_y));
+    EXPECT_TRUE(test::SameBits(a.position_z, b.position_z));
+    EXPECT_TRUE(test::SameBits(a.log_radius, b.log_radius));
+    EXPECT_TRUE(test::SameBits(a.opacity_logit, b.opacity_logit));
+    EXPECT_TRUE(test::SameBits(a.sh_dc, b.sh_dc));
+    EXPECT_TRUE(test::SameBits(a.sh_rest, b.sh_rest));
+    EXPECT_TRUE(test::SameBits(a.semantic, b.semantic));
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "rgbds/core/units.h"
 #include "rgbds/slam/map_point.h"
 #include "rgbds/slam/orb_matcher.h"
 #include "rgbds/slam/triangulation.h"
@@ -21,8 +22,6 @@ using test_support::KeypointSpec;
 using test_support::MakeFeatures;
 using test_support::MakeKeyFrame;
 using test_support::TestCalibration;
-
-constexpr double kPi = 3.14159265358979323846;
 
 // A point 2 m in front of the origin camera, seen head-on, valid between 1 and 3 m.
 // (A pointer: map points hold atomics and cannot be copied or moved.)

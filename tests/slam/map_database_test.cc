@@ -39,13 +39,9 @@ constexpr std::size_t kMappedFrames = 36;
 constexpr std::size_t kOverlapFrom = 28;
 constexpr std::size_t kContinueTo = 44;
 
-::testing::Environment* const kScratchEnvironment =
-    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_map_database"));
-const test::ScratchRoot& Scratch() {
-  return *static_cast<const test::ScratchRoot*>(kScratchEnvironment);
-}
+const test::ScratchRoot& kDatabaseScratch = test::RegisterScratchRoot("rgbds_map_database");
 
-fs::path TestFolder(const std::string& name) { return Scratch().Folder(name); }
+fs::path DatabaseFolder(const std::string& name) { return kDatabaseScratch.Folder(name); }
 
 using test::ErrorOf;
 using test::ExpectContains;
@@ -257,7 +253,7 @@ TEST_F(MapDatabaseEndToEnd, SavesAndLoadsEveryPartOfTheMap) {
     ASSERT_GE(map_->MapPointCount(), 500u);
     ASSERT_FALSE(map_->CulledKeyFrames().empty());
   }
-  const fs::path path = TestFolder("round_trip") / kSparseMapFile;
+  const fs::path path = DatabaseFolder("round_trip") / kSparseMapFile;
   const SparseMapInfo saved = SaveSparseMap(*map_, &Vocabulary(), path);
   Map loaded;
   const SparseMapInfo info = LoadSparseMap(path, &Vocabulary(), &loaded);
@@ -338,7 +334,7 @@ Relocalisation Relocalise(const Map& map, const Frame& query, const features::Ba
 }
 
 TEST_F(MapDatabaseEndToEnd, AFrameRelocalisesInTheLoadedMapAsInTheOriginal) {
-  const fs::path path = TestFolder("relocalise") / kSparseMapFile;
+  const fs::path path = DatabaseFolder("relocalise") / kSparseMapFile;
   SaveSparseMap(*map_, &Vocabulary(), path);
   Map loaded;
   LoadSparseMap(path, &Vocabulary(), &loaded);
@@ -383,7 +379,7 @@ TEST_F(MapDatabaseEndToEnd, AFrameRelocalisesInTheLoadedMapAsInTheOriginal) {
 }
 
 TEST_F(MapDatabaseEndToEnd, TrackingContinuesInALoadedMap) {
-  const fs::path folder = TestFolder("continue") / "map";
+  const fs::path folder = DatabaseFolder("continue") / "map";
   const MapManifest manifest = SaveMapDatabase(folder, *map_, &Vocabulary());
   EXPECT_EQ(manifest.counts.at("keyframes"), static_cast<std::int64_t>(map_->KeyFrameCount()));
   Map loaded;
@@ -421,7 +417,7 @@ TEST_F(MapDatabaseEndToEnd, TrackingContinuesInALoadedMap) {
 }
 
 TEST_F(MapDatabaseEndToEnd, AnotherVocabularyStillLoadsWithAWarning) {
-  const fs::path path = TestFolder("vocabulary") / kSparseMapFile;
+  const fs::path path = DatabaseFolder("vocabulary") / kSparseMapFile;
   SaveSparseMap(*map_, &Vocabulary(), path);
 
   std::vector<cv::Mat> descriptors;
@@ -496,7 +492,7 @@ void BuildSmallMap(Map* map) {
 TEST(MapDatabase, FolderRoundTripRecordsTheMapInTheManifest) {
   Map map;
   BuildSmallMap(&map);
-  const fs::path folder = TestFolder("small_folder") / "map";
+  const fs::path folder = DatabaseFolder("small_folder") / "map";
   const MapManifest manifest = SaveMapDatabase(folder, map, &features::DefaultVocabulary());
   EXPECT_EQ(manifest.counts.at("keyframes"), 3);
   EXPECT_EQ(manifest.counts.at("culled_keyframes"), 0);
@@ -533,7 +529,7 @@ TEST(MapDatabase, CulledKeyFramesOfAnAbandonedMapAreNotSaved) {
     map.Clear(lock);
   }
   BuildSmallMap(&map);
-  const fs::path path = TestFolder("abandoned") / kSparseMapFile;
+  const fs::path path = DatabaseFolder("abandoned") / kSparseMapFile;
   const SparseMapInfo info = SaveSparseMap(map, nullptr, path);
   EXPECT_EQ(info.keyframes, 3u);
   EXPECT_EQ(info.culled_keyframes, 0u);
@@ -550,7 +546,7 @@ TEST(MapDatabase, CulledKeyFramesOfAnAbandonedMapAreNotSaved) {
 TEST(MapDatabase, LoadsOnlyIntoAnEmptyMap) {
   Map map;
   BuildSmallMap(&map);
-  const fs::path path = TestFolder("not_empty") / kSparseMapFile;
+  const fs::path path = DatabaseFolder("not_empty") / kSparseMapFile;
   SaveSparseMap(map, nullptr, path);
   Map used;
   BuildSmallMap(&used);
@@ -565,7 +561,7 @@ TEST(MapDatabase, LoadsOnlyIntoAnEmptyMap) {
 TEST(MapDatabase, RefusesTruncatedCorruptForeignAndNewerFiles) {
   Map map;
   BuildSmallMap(&map);
-  const fs::path folder = TestFolder("refuse");
+  const fs::path folder = DatabaseFolder("refuse");
   const fs::path good = folder / kSparseMapFile;
   SaveSparseMap(map, nullptr, good);
   const std::vector<std::uint8_t> bytes = ReadBytes(good);

@@ -22,13 +22,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-::testing::Environment* const kScratchEnvironment =
-    ::testing::AddGlobalTestEnvironment(new test::ScratchRoot("rgbds_map_folder"));
-const test::ScratchRoot& Scratch() {
-  return *static_cast<const test::ScratchRoot*>(kScratchEnvironment);
-}
+const test::ScratchRoot& kMapFolderScratch = test::RegisterScratchRoot("rgbds_map_folder");
 
-fs::path TestFolder(const std::string& name) { return Scratch().Folder(name); }
+fs::path TestFolder(const std::string& name) { return kMapFolderScratch.Folder(name); }
 
 std::string ReadText(const fs::path& path) {
   std::ifstream file(path, std::ios::binary);

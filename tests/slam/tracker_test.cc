@@ -109,6 +109,18 @@ void ExpectNoWrongStep(const Trajectory& estimate, const Trajectory& reference,
   }
 }
 
+// ORB-SLAM's 500 keypoints to start a map is half of its 1000 features: a smaller feature budget
+// (small images) lowers it in proportion, or such a sequence could never start a map.
+TEST(TrackerOptions, TheInitialisationThresholdIsAtMostHalfTheFeatureBudget) {
+  Settings settings;
+  settings.orb.n_features = 1000;
+  EXPECT_EQ(TrackerOptions::FromSettings(settings).min_initial_points, 500);
+  settings.orb.n_features = 1600;
+  EXPECT_EQ(TrackerOptions::FromSettings(settings).min_initial_points, 500);
+  settings.orb.n_features = 200;
+  EXPECT_EQ(TrackerOptions::FromSettings(settings).min_initial_points, 100);
+}
+
 TEST_F(TrackerEndToEnd, SequentialModeTracksEveryFrameWithinTheAteBound) {
   const std::vector<FrameData> frames = sequence_->Frames(0, test_support::kTrackedFrames);
   const RunResult result = Run(frames);

@@ -20,7 +20,7 @@
 namespace rgbds::test {
 
 // This process's scratch folder under the temporary directory, `prefix`_PID, removed when the
-// test program ends (register it once per program with ::testing::AddGlobalTestEnvironment).
+// test program ends (register it once per program: RegisterScratchRoot).
 class ScratchRoot : public ::testing::Environment {
  public:
   explicit ScratchRoot(const std::string& prefix)
@@ -40,6 +40,14 @@ class ScratchRoot : public ::testing::Environment {
  private:
   std::filesystem::path root_;
 };
+
+// Registers a ScratchRoot for `prefix` as a global test environment and returns it; for a
+// namespace-scope reference in a test file, e.g.
+//   const test::ScratchRoot& kScratch = test::RegisterScratchRoot("rgbds_map_folder");
+inline const ScratchRoot& RegisterScratchRoot(const std::string& prefix) {
+  return *static_cast<const ScratchRoot*>(
+      ::testing::AddGlobalTestEnvironment(new ScratchRoot(prefix)));
+}
 
 inline std::vector<std::uint8_t> ReadBytes(const std::filesystem::path& path) {
   std::ifstream file(path, std::ios::binary);

@@ -19,13 +19,12 @@
 
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
+#include "rgbds/core/units.h"
 
 namespace rgbds {
 namespace {
 
 namespace fs = std::filesystem;
-
-constexpr double kPi = 3.14159265358979323846;
 
 // A folder unique to this process: ctest runs the tests of this file as parallel processes.
 fs::path TestFolder(const std::string& name) {

@@ -72,6 +72,9 @@ struct SystemStatus {
   std::size_t gaussian_keyframes_sent = 0;  // keyframes handed to it in this run
 };
 
+// The images of frame `frame_index` of a sequence (Dataset::Load).
+using FrameLoader = std::function<FrameData(std::size_t frame_index)>;
+
 // Everything `Finish()` measured.
 struct SystemResult {
   std::vector<slam::FrameTrackingStats> frames;  // per tracked frame, in order
@@ -135,6 +138,17 @@ class System {
   bool has_gaussian_map() const;
   void WithGaussianMap(const std::function<void(GaussianMapper&)>& function);
 
+  // Lets GaussianMapping release the image pyramids of the keyframes it used least recently once
+  // they exceed options.gaussian.keyframe_image_cache_bytes, and reload a keyframe's frame when it
+  // trains on it again (GaussianMapper::SetKeyframeImageSource): `run_frames` loads the frames
+  // given to AddFrame() (by FrameData::index), `map_frames` those of the sequence a continued
+  // Gaussian map was made from (by its keyframes' frame_index; may be empty for a new map). Both
+  // are called on the GaussianMapping thread, so they must be safe to call there (Dataset::Load
+  // is). Without this call no keyframe image is released. Does nothing without GaussianMapping;
+  // throws rgbds::Error for an empty `run_frames`, or an empty `map_frames` when the continued
+  // map has Gaussian keyframes.
+  void SetFrameLoaders(FrameLoader run_frames, FrameLoader map_frames = {});
+
  private:
   class KeyFrameTap;
 
@@ -144,6 +158,8 @@ class System {
   void OnMapped(slam::KeyFrame* keyframe);
   void ForwardPoseUpdates(const std::vector<slam::KeyFramePoseUpdate>& updates);
   void OnTracked(const slam::FrameTrackingStats& stats);
+  // What GaussianMapping gets of a frame (the semantic images only with the semantic loss).
+  ImagePyramidInput GaussianImagesOf(const FrameData& frame) const;
 
   SystemOptions options_;
   PinholeCamera camera_;
@@ -161,6 +177,15 @@ class System {
   // queuing it, so that a correction made meanwhile is never lost.
   std::mutex handoff_mutex_;
   std::set<std::int64_t> gaussian_keyframes_;
+
+  // The frame each Gaussian keyframe was made from, for reloading its images (SetFrameLoaders):
+  // written before a keyframe is handed to GaussianMapping, read on its thread.
+  struct KeyframeFrame {
+    std::size_t frame_index = 0;
+    bool of_continued_map = false;  // a frame of the continued map's sequence, not of this run's
+  };
+  mutable std::mutex keyframe_frames_mutex_;
+  std::map<std::uint32_t, KeyframeFrame> keyframe_frames_;
 
   std::atomic<std::size_t> frames_added_{0};
   std::atomic<std::size_t> frames_tracked_{0};

@@ -87,6 +87,11 @@ struct GaussianOptions {
   // Gaussian.maxGaussians: the Gaussian budget; densification stops and the least opaque are
   // pruned beyond it, so memory stays bounded on long sequences.
   int max_gaussians = 2000000;
+  // Gaussian.keyframeImageCacheMB: memory of the keyframes' image pyramids kept resident (MiB);
+  // beyond it the least recently used are released and reloaded from the dataset when trained on
+  // again. 1024: ~85 keyframes at 640x480 with semantics (~12 MB each), more than the sequences
+  // of this project's figures hold, so they never reload, while a long run stays under 1 GiB.
+  int keyframe_image_cache_mb = 1024;
   // Gaussian.keyframeEvery: `map` takes every k-th frame as a keyframe (0 = only by motion).
   int keyframe_every = 5;
   // Gaussian.keyframeTranslation / keyframeRotation: `map` also takes a frame that moved this far

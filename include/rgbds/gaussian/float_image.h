@@ -34,6 +34,14 @@ struct FloatImage {
     channels = channels_;
     data.assign(static_cast<std::size_t>(width_) * height_ * channels_, value);
   }
+  // Resizes without filling (new elements are zero, kept ones keep their values): for buffers
+  // that are overwritten whole.
+  void Resize(int width_, int height_, int channels_) {
+    width = width_;
+    height = height_;
+    channels = channels_;
+    data.resize(static_cast<std::size_t>(width_) * height_ * channels_);
+  }
 };
 
 }  // namespace rgbds

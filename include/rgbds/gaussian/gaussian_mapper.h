@@ -4,6 +4,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <random>
 #include <string>
@@ -95,6 +96,9 @@ struct GaussianMapperOptions {
   // Where training and rendering run: kCuda keeps the model, the optimiser and the keyframe
   // images on the GPU across iterations (kAuto: CUDA where it can be used, see compute_device.h).
   ComputeDevice device = ComputeDevice::kCpu;
+  // Memory of the keyframes' pyramids kept resident when the mapper can reload them (see
+  // GaussianMapper::SetKeyframeImageSource); without a source it is not enforced.
+  std::size_t keyframe_image_cache_bytes = std::size_t{1024} << 20;
 
   // The mapping defaults with the settings' Gaussian.* keys applied.
   static GaussianMapperOptions FromSettings(const GaussianOptions& settings);
@@ -110,11 +114,17 @@ struct GaussianMapperStats {
   std::size_t cloned = 0;
   std::size_t split = 0;
   std::size_t pruned = 0;
-  TrainingLossTerms last_loss;           // of the last Step()
-  int last_level = 0;                    // pyramid level of the last Step()
-  double training_seconds = 0.0;         // wall time inside Step(), seeding and densification
-  std::size_t keyframe_image_bytes = 0;  // memory of the keyframes' pyramids
+  TrainingLossTerms last_loss;             // of the last Step()
+  int last_level = 0;                      // pyramid level of the last Step()
+  double training_seconds = 0.0;           // wall time inside Step(), seeding and densification
+  std::size_t keyframe_image_bytes = 0;    // memory of the resident keyframes' pyramids
+  std::size_t keyframe_images_cached = 0;  // keyframes whose pyramids are resident
+  std::size_t keyframe_image_reloads = 0;  // pyramids rebuilt from the source (total)
 };
+
+// The images of Gaussian keyframe `id`, as they were given to AddKeyframe / RestoreKeyframe
+// (GaussianMapper::SetKeyframeImageSource).
+using KeyframeImageSource = std::function<ImagePyramidInput(std::uint32_t id)>;
 
 // A keyframe of the mapper without its images: what a saved map keeps of it (gaussian_map_io.h).
 struct GaussianKeyframeState {
@@ -150,6 +160,15 @@ struct GaussianTrainingState {
 // keyframes with their image pyramids and poses, the Gaussian model, its optimiser and the
 // rasterizer. Every Gaussian is anchored to the keyframe that seeded it; moving a keyframe moves
 // its Gaussians rigidly. Not thread-safe: one thread at a time.
+//
+// Keyframe images. Every keyframe keeps its pyramids (~12 MB at 640x480 with semantics) until
+// they are released: with a keyframe image source set, whenever the resident pyramids exceed
+// options().keyframe_image_cache_bytes those of the keyframes used least recently (added,
+// restored or trained on) are released, never the one in use, and a released keyframe that is
+// trained on again gets its images from the source and its pyramids rebuilt. The pyramids are a
+// deterministic function of the images, so training goes on exactly as without the release when
+// the source returns the images the keyframe was added with. Without a source nothing is ever
+// released and the memory grows with the keyframe count (stats() reports it either way).
 class GaussianMapper {
  public:
   // `camera`: intrinsics of every keyframe's level-0 images.
@@ -169,6 +188,11 @@ class GaussianMapper {
   // type, or a non-finite pose.
   std::size_t AddKeyframe(std::uint32_t id, const Pose& T_world_cam,
                           const ImagePyramidInput& images);
+
+  // Where released keyframes' images come from (empty: none, nothing is released). Called from
+  // the thread that uses the mapper; what it throws reaches the caller of Step() / StepOn() as
+  // an rgbds::Error naming the keyframe. Releases at once what is over the budget.
+  void SetKeyframeImageSource(KeyframeImageSource source);
 
   // Moves keyframe `id` to T_world_cam, and every Gaussian anchored to it by the same rigid
   // correction C = T_new T_old^-1 (positions only: the Gaussians are isotropic, and SH bands
@@ -210,7 +234,8 @@ class GaussianMapper {
   // about 18 floats per Gaussian at SH degree 0).
   GaussianTrainingState TrainingState() const;
   // Adds a saved keyframe: builds its pyramids from `images` (reloaded by the caller) but, unlike
-  // AddKeyframe, seeds nothing, since the restored model already covers it. Throws rgbds::Error
+  // AddKeyframe, seeds nothing, since the restored model already covers it (with a keyframe image
+  // source, what is then over the cache budget is released). Throws rgbds::Error
   // as AddKeyframe does (duplicate id, images of the wrong size or type, a pose that is not a
   // finite rigid transform).
   void RestoreKeyframe(const GaussianKeyframeState& keyframe, const ImagePyramidInput& images);
@@ -229,16 +254,26 @@ class GaussianMapper {
   struct Keyframe {
     std::uint32_t id = 0;
     Pose T_world_cam;
-    ImagePyramid pyramid;
-    long long uses = 0;        // training iterations it was picked for
-    long long last_used = -1;  // iteration of its last use
-    long long added_at = 0;    // iteration count when it was added
+    ImagePyramid pyramid;           // no levels while released
+    std::size_t pyramid_bytes = 0;  // 0 while released
+    long long uses = 0;             // training iterations it was picked for
+    long long last_used = -1;       // iteration of its last use
+    long long added_at = 0;         // iteration count when it was added
+    // Recency of its images (image_clock_ when it was last added, restored or trained on): the
+    // cache releases the smallest first. Unlike last_used, a new keyframe counts as recent.
+    long long images_used_at = 0;
   };
 
   Keyframe& FindKeyframe(std::uint32_t id);
   const Keyframe& FindKeyframe(std::uint32_t id) const;
   std::size_t PickKeyframe();
   int LevelFor(const Keyframe& keyframe) const;
+  // Builds the pyramids of a new or restored keyframe, or rebuilds those of a released one.
+  void BuildPyramid(Keyframe& keyframe, const ImagePyramidInput& images);
+  // Makes `keyframe` the most recently used, reloading its images if they were released, then
+  // releases what is over the cache budget (never `keyframe` itself).
+  void UseImagesOf(Keyframe& keyframe);
+  void ReleaseImagesOverBudget(const Keyframe* in_use);
   TrainingLossTerms TrainOn(Keyframe& keyframe, int level);
   std::size_t Seed(const Keyframe& keyframe);
   void RenderModel(const RenderView& view, RenderOutput* output);
@@ -274,6 +309,10 @@ class GaussianMapper {
   std::array<std::unique_ptr<TrainingLoss>, 4> losses_;
   std::vector<Keyframe> keyframes_;  // in insertion order
   std::unordered_map<std::uint32_t, std::size_t> keyframe_index_;
+  KeyframeImageSource image_source_;  // empty: keyframe images are never released
+  std::size_t resident_image_bytes_ = 0;
+  std::size_t resident_image_count_ = 0;
+  long long image_clock_ = 0;  // incremented by every use of a keyframe's images
   std::mt19937_64 random_;
 
   // Per-Gaussian densification statistics, rows like the model's.

@@ -39,7 +39,8 @@ struct TrackerOptions {
   features::OrbExtractorOptions orb;  // ORBextractor.*
   double th_depth_baselines = 40.0;   // Stereo.ThDepth
   double baseline = 0.08;             // Stereo.b (metres)
-  // Keypoints with depth needed to start a map (ORB-SLAM: 500).
+  // Keypoints with depth needed to start a map (ORB-SLAM: 500; FromSettings: at most half of
+  // ORBextractor.nFeatures).
   int min_initial_points = 500;
   // Pose-optimisation inliers for a frame to count as tracked (more right after relocalising).
   int min_inliers = 30;

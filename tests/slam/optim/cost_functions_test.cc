@@ -11,6 +11,7 @@
 namespace rgbds::slam {
 namespace {
 
+using testing::RelativeError;
 using testing::TestIntrinsics;
 
 // The residual written plainly with Eigen on Jets: the reference for the analytic Jacobians.
@@ -74,12 +75,6 @@ Configuration RandomConfiguration(std::mt19937& random) {
 template <int kResiduals>
 MeasurementVector<kResiduals> Measurement(const Configuration& configuration) {
   return configuration.observed.head<kResiduals>();
-}
-
-// Relative Frobenius distance, with a floor so that all-zero blocks compare absolutely.
-template <typename A, typename B>
-double RelativeError(const A& actual, const B& expected) {
-  return (actual - expected).norm() / std::max(expected.norm(), 1e-12);
 }
 
 template <int kResiduals>

@@ -8,24 +8,14 @@
 #include <gtest/gtest.h>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "synthetic_scene.h"
 
 namespace rgbds::slam {
 namespace {
 
+using testing::LookAtOrigin;
 using testing::TestIntrinsics;
-
-constexpr double kPi = 3.14159265358979323846;
-
-// A camera at `centre` looking at the origin.
-Pose LookAtOrigin(const Eigen::Vector3d& centre) {
-  const Eigen::Vector3d z_axis = -centre.normalized();
-  const Eigen::Vector3d x_axis = z_axis.cross(Eigen::Vector3d::UnitY()).normalized();
-  const Eigen::Vector3d y_axis = z_axis.cross(x_axis);
-  Eigen::Matrix3d R_world_cam;
-  R_world_cam << x_axis, y_axis, z_axis;
-  return MakePose(R_world_cam, centre).inverse();
-}
 
 struct SyntheticBundle {
   BundleProblem truth;
@@ -79,8 +69,7 @@ SyntheticBundle MakeSyntheticBundle(int num_keyframes, int num_fixed, int num_po
         measured.z() += distance * std::cos(direction);
       }
       observation.pixel = measured.head<2>();
-      observation.u_right =
-          unit(random) < 0.7 ? std::optional<double>(measured.z()) : std::nullopt;
+      observation.u_right = unit(random) < 0.7 ? std::optional<double>(measured.z()) : std::nullopt;
       bundle.truth.observations.push_back(observation);
       bundle.gross_outlier.push_back(gross);
     }

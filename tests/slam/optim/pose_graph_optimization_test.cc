@@ -8,23 +8,15 @@
 #include <gtest/gtest.h>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "synthetic_scene.h"
 
 namespace rgbds::slam {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr int kNumPoses = 100;
+using testing::LookAtOrigin;
 
-// A camera at `centre` looking at the origin.
-Pose LookAtOrigin(const Eigen::Vector3d& centre) {
-  const Eigen::Vector3d z_axis = -centre.normalized();
-  const Eigen::Vector3d x_axis = z_axis.cross(Eigen::Vector3d::UnitY()).normalized();
-  const Eigen::Vector3d y_axis = z_axis.cross(x_axis);
-  Eigen::Matrix3d R_world_cam;
-  R_world_cam << x_axis, y_axis, z_axis;
-  return MakePose(R_world_cam, centre).inverse();
-}
+constexpr int kNumPoses = 100;
 
 Pose Relative(const Pose& T_from_world, const Pose& T_to_world) {
   return T_from_world * T_to_world.inverse();

@@ -7,12 +7,13 @@
 #include <gtest/gtest.h>
 
 #include "pose_parameterization.h"
+#include "rgbds/core/units.h"
 #include "synthetic_scene.h"
 
 namespace rgbds::slam {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using testing::RelativeError;
 
 // The residual written plainly with Eigen on jets, the rotation logarithm from Ceres: the
 // reference for the analytic Jacobians.
@@ -44,7 +45,7 @@ struct ReferenceRelativePose {
   double translation_weight;
 };
 
-struct Configuration {
+struct RelativeConfiguration {
   Pose T_from;  // T_cam_from_world
   Pose T_to;
   Pose T_from_to_measured;
@@ -53,9 +54,9 @@ struct Configuration {
 };
 
 // Random poses and a measurement `error_angle_rad` and up to 10 cm off the poses' relative pose.
-Configuration RandomConfiguration(double error_angle_rad, std::mt19937& random) {
+RelativeConfiguration RandomRelativeConfiguration(double error_angle_rad, std::mt19937& random) {
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  Configuration configuration;
+  RelativeConfiguration configuration;
   configuration.T_from = MakePose(testing::RandomRotation(random),
                                   Eigen::Vector3d(unit(random), unit(random), unit(random)) * 3);
   configuration.T_to = MakePose(testing::RandomRotation(random),
@@ -68,14 +69,9 @@ Configuration RandomConfiguration(double error_angle_rad, std::mt19937& random) 
   return configuration;
 }
 
-RelativePoseCost MakeCost(const Configuration& configuration) {
+RelativePoseCost MakeCost(const RelativeConfiguration& configuration) {
   return RelativePoseCost(configuration.T_from_to_measured, configuration.weight,
                           configuration.translation_weight);
-}
-
-template <typename A, typename B>
-double RelativeError(const A& actual, const B& expected) {
-  return (actual - expected).norm() / std::max(expected.norm(), 1e-12);
 }
 
 using Residual = Eigen::Matrix<double, 6, 1>;
@@ -87,7 +83,8 @@ void ExpectMatchesAutoDiff(double error_angle_rad, bool negate_from, bool negate
                            unsigned seed) {
   std::mt19937 random(seed);
   for (int trial = 0; trial < 50; ++trial) {
-    const Configuration configuration = RandomConfiguration(error_angle_rad, random);
+    const RelativeConfiguration configuration =
+        RandomRelativeConfiguration(error_angle_rad, random);
     const RelativePoseCost analytic = MakeCost(configuration);
     const Eigen::Quaterniond q_measured(configuration.T_from_to_measured.linear());
     ceres::AutoDiffCostFunction<ReferenceRelativePose, 6, kPoseParameterSize, kPoseParameterSize>
@@ -157,7 +154,7 @@ TEST(RelativePoseCost, TangentJacobiansMatchCentralDifferences) {
   std::mt19937 random(11);
   const PoseManifold manifold;
   for (int trial = 0; trial < 50; ++trial) {
-    const Configuration configuration = RandomConfiguration(0.1, random);
+    const RelativeConfiguration configuration = RandomRelativeConfiguration(0.1, random);
     const RelativePoseCost cost = MakeCost(configuration);
     PoseParameters blocks[2] = {ToPoseParameters(configuration.T_from),
                                 ToPoseParameters(configuration.T_to)};
@@ -196,7 +193,7 @@ TEST(RelativePoseCost, TangentJacobiansMatchCentralDifferences) {
 TEST(RelativePoseCost, ResidualIsTheScaledErrorTransform) {
   std::mt19937 random(12);
   for (int trial = 0; trial < 20; ++trial) {
-    const Configuration configuration = RandomConfiguration(0.5, random);
+    const RelativeConfiguration configuration = RandomRelativeConfiguration(0.5, random);
     const RelativePoseCost cost = MakeCost(configuration);
     const PoseParameters from = ToPoseParameters(configuration.T_from);
     const PoseParameters to = ToPoseParameters(configuration.T_to);
@@ -213,7 +210,7 @@ TEST(RelativePoseCost, ResidualIsTheScaledErrorTransform) {
   }
 
   // The measured relative pose itself: zero.
-  const Configuration configuration = RandomConfiguration(0.0, random);
+  const RelativeConfiguration configuration = RandomRelativeConfiguration(0.0, random);
   const RelativePoseCost cost(configuration.T_from * configuration.T_to.inverse(), 2.0, 3.0);
   const PoseParameters from = ToPoseParameters(configuration.T_from);
   const PoseParameters to = ToPoseParameters(configuration.T_to);

@@ -8,12 +8,11 @@
 #include <gtest/gtest.h>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/units.h"
 #include "synthetic_scene.h"
 
 namespace rgbds::slam {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 Pose TrueTransform() {
   return MakePose(
@@ -220,8 +219,8 @@ TEST(RegisterRigidRansac, IsDeterministicForASeed) {
 }
 
 // The message names what is wrong.
-void ExpectErrorMentioning(const Matches& matches, const std::string& expected,
-                           const RigidRansacOptions& options = {}) {
+void ExpectRegistrationErrorMentioning(const Matches& matches, const std::string& expected,
+                                       const RigidRansacOptions& options = {}) {
   try {
     RegisterRigidRansac(matches.a, matches.b, matches.max_error, options);
     ADD_FAILURE() << "no rgbds::Error, expected one mentioning '" << expected << "'";
@@ -234,32 +233,32 @@ TEST(RegisterRigidRansac, RejectsBadInput) {
   const Matches matches = MakeMatches(30, 0, 1e-3, TrueTransform(), 9);
   Matches bad = matches;
   bad.b.pop_back();
-  ExpectErrorMentioning(bad, "30 points in a and 29 in b");
+  ExpectRegistrationErrorMentioning(bad, "30 points in a and 29 in b");
   bad = matches;
   bad.max_error.push_back(0.01);
-  ExpectErrorMentioning(bad, "31 error bounds for 30 pairs");
+  ExpectRegistrationErrorMentioning(bad, "31 error bounds for 30 pairs");
   bad = matches;
   bad.max_error[4] = 0.0;
-  ExpectErrorMentioning(bad, "pair 4 has max_error 0");
+  ExpectRegistrationErrorMentioning(bad, "pair 4 has max_error 0");
   bad = matches;
   bad.max_error[5] = std::numeric_limits<double>::infinity();
-  ExpectErrorMentioning(bad, "pair 5 has max_error inf");
+  ExpectRegistrationErrorMentioning(bad, "pair 5 has max_error inf");
   bad = matches;
   bad.b[6].z() = std::numeric_limits<double>::quiet_NaN();
-  ExpectErrorMentioning(bad, "pair 6 has a non-finite point");
+  ExpectRegistrationErrorMentioning(bad, "pair 6 has a non-finite point");
 
   RigidRansacOptions options;
   options.probability = 1.0;
-  ExpectErrorMentioning(matches, "probability is 1", options);
+  ExpectRegistrationErrorMentioning(matches, "probability is 1", options);
   options = RigidRansacOptions();
   options.min_inliers = 2;
-  ExpectErrorMentioning(matches, "min_inliers is 2", options);
+  ExpectRegistrationErrorMentioning(matches, "min_inliers is 2", options);
   options = RigidRansacOptions();
   options.max_iterations = 0;
-  ExpectErrorMentioning(matches, "max_iterations is 0", options);
+  ExpectRegistrationErrorMentioning(matches, "max_iterations is 0", options);
   options = RigidRansacOptions();
   options.refinement_rounds = -1;
-  ExpectErrorMentioning(matches, "refinement_rounds is -1", options);
+  ExpectRegistrationErrorMentioning(matches, "refinement_rounds is -1", options);
   EXPECT_NO_THROW(RigidRansacOptions().Check());
 }
 

@@ -2,6 +2,7 @@
 
 // Synthetic cameras and projections shared by the optimisation tests.
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -12,6 +13,22 @@
 #include "rgbds/slam/optim/rgbd_observation.h"
 
 namespace rgbds::slam::testing {
+
+// A camera at `centre` looking at the world origin, its x axis horizontal (world-to-camera).
+inline Pose LookAtOrigin(const Eigen::Vector3d& centre) {
+  const Eigen::Vector3d z_axis = -centre.normalized();
+  const Eigen::Vector3d x_axis = z_axis.cross(Eigen::Vector3d::UnitY()).normalized();
+  const Eigen::Vector3d y_axis = z_axis.cross(x_axis);
+  Eigen::Matrix3d R_world_cam;
+  R_world_cam << x_axis, y_axis, z_axis;
+  return MakePose(R_world_cam, centre).inverse();
+}
+
+// Relative Frobenius distance, with a floor so that all-zero blocks compare absolutely.
+template <typename A, typename B>
+double RelativeError(const A& actual, const B& expected) {
+  return (actual - expected).norm() / std::max(expected.norm(), 1e-12);
+}
 
 constexpr int kImageWidth = 640;
 constexpr int kImageHeight = 480;

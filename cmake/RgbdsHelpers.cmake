@@ -4,6 +4,12 @@ function(rgbds_target_defaults target)
     $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wno-unused-parameter>
     # GCC's spelling; clang (the sanitizer and fuzzer build) has no -Wshadow=local.
     $<$<AND:$<COMPILE_LANGUAGE:CXX>,$<CXX_COMPILER_ID:GNU>>:-Wshadow=local>)
+  # Eigen aligns its heap blocks and fixed-size members to the widest vector the compiler may use
+  # (64 bytes with -march=native on AVX-512), Debian's Ceres to 16 (baseline x86-64). Both copies
+  # of Eigen's inline allocator end up in one program, and the linker keeps one: ASan caught
+  # Ceres's sparse Cholesky freeing with plain free() a block our aligned_malloc had offset (a
+  # "bad free", i.e. heap corruption in a release build). One alignment for all: Ceres's.
+  target_compile_definitions(${target} PRIVATE EIGEN_MAX_ALIGN_BYTES=16)
   if(RGBDS_NATIVE)
     target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
     # GCC 12 reports '__Y may be used uninitialized' and 'array subscript __m512d_u[0] is partly
@@ -26,10 +32,11 @@ function(rgbds_library name)
   target_link_libraries(${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   rgbds_target_defaults(${name})
   if(RGBDS_NATIVE)
-    # Public: Eigen's alignment (and so the layout of every fixed-size member) depends on the
-    # instruction set, so whatever links these libraries must be compiled with the same -march.
+    # Public, like the alignment below: whatever links these libraries compiles the same inline
+    # code (Eigen's kernels, our headers) and must do so for the same instruction set.
     target_compile_options(${name} INTERFACE $<$<COMPILE_LANGUAGE:CXX>:-march=native>)
   endif()
+  target_compile_definitions(${name} INTERFACE EIGEN_MAX_ALIGN_BYTES=16)
 endfunction()
 
 # rgbds_test(NAME SOURCES ... DEPS ...): one GoogleTest executable registered with ctest.

@@ -32,7 +32,11 @@ if [ -f "$build_dir/CMakeCache.txt" ] && ! grep -q '^RGBDS_SANITIZE_BUILD:[A-Z]*
   rm -rf "$build_dir"  # an older layout of this build (other flags or generator)
 fi
 # (tests/fuzz/CMakeLists.txt adds libFuzzer's coverage instrumentation to the parsers' sources.)
+# Eigen switches to its own over-allocating aligned_malloc under ASan (__SANITIZE_ADDRESS__), while
+# Debian's uninstrumented Ceres frees Eigen blocks with plain free(): both sides must use malloc
+# (ASan's is 16-byte aligned, as EIGEN_MAX_ALIGN_BYTES=16 needs; see cmake/RgbdsHelpers.cmake).
 flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+flags="$flags -DEIGEN_MALLOC_ALREADY_ALIGNED=1"
 cmake "${generator[@]}" -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -gline-tables-only" \

@@ -16,6 +16,7 @@
 #include "rgbds/gaussian/render_images.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/synth/synthetic_sequence.h"
+#include "textured_plane.h"
 
 namespace rgbds {
 namespace {
@@ -24,29 +25,9 @@ constexpr int kWidth = 64;
 constexpr int kHeight = 48;
 const PinholeCamera kCamera(kWidth, kHeight, 48.0, 48.0, 31.5, 23.5);
 
-// A textured fronto-parallel plane at `depth` metres: smooth colour ramps plus a checkerboard of
-// 8-pixel squares, semantic colour red on the left half and blue on the right.
-// With `slope` > 0 the depth grows by `slope` metres per pixel in row-major order (no two pixels
-// at the same depth).
+// The test plane (test::TexturedPlane) at `depth` metres, its depth growing by `slope` per pixel.
 ImagePyramidInput PlaneImages(float depth, float slope = 0.0f) {
-  ImagePyramidInput images;
-  images.rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
-  images.depth = cv::Mat(kHeight, kWidth, CV_32FC1, cv::Scalar(depth));
-  for (int v = 0; v < kHeight; ++v) {
-    for (int u = 0; u < kWidth; ++u) images.depth.at<float>(v, u) += slope * (v * kWidth + u);
-  }
-  images.semantic_rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
-  for (int v = 0; v < kHeight; ++v) {
-    for (int u = 0; u < kWidth; ++u) {
-      const bool dark = ((u / 8) + (v / 8)) % 2 == 0;
-      images.rgb.at<cv::Vec3b>(v, u) =
-          cv::Vec3b(static_cast<std::uint8_t>(40 + 3 * u), static_cast<std::uint8_t>(40 + 4 * v),
-                    static_cast<std::uint8_t>(dark ? 40 : 200));
-      images.semantic_rgb.at<cv::Vec3b>(v, u) =
-          u < kWidth / 2 ? cv::Vec3b(255, 0, 0) : cv::Vec3b(0, 0, 255);
-    }
-  }
-  return images;
+  return test::TexturedPlane(kWidth, kHeight, depth, slope);
 }
 
 GaussianMapperOptions TestOptions() {

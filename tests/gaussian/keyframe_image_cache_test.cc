@@ -12,6 +12,7 @@
 #include "rgbds/core/error.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/gaussian/gaussian_mapper.h"
+#include "textured_plane.h"
 
 namespace rgbds {
 namespace {
@@ -20,24 +21,10 @@ constexpr int kWidth = 64;
 constexpr int kHeight = 48;
 const PinholeCamera kCamera(kWidth, kHeight, 48.0, 48.0, 31.5, 23.5);
 
-// A textured plane at `depth` metres whose colours differ with `id` (so that a keyframe trained
-// on another's images would change the result), semantic colour red left, blue right.
+// The test plane (test::TexturedPlane) at `depth` metres, its checkerboard shifted by `id` (so that
+// a keyframe trained on another's images would change the result).
 ImagePyramidInput KeyframeImages(std::uint32_t id, float depth) {
-  ImagePyramidInput images;
-  images.rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
-  images.depth = cv::Mat(kHeight, kWidth, CV_32FC1, cv::Scalar(depth));
-  images.semantic_rgb = cv::Mat(kHeight, kWidth, CV_8UC3);
-  for (int v = 0; v < kHeight; ++v) {
-    for (int u = 0; u < kWidth; ++u) {
-      const bool dark = ((u / 8) + (v / 8) + static_cast<int>(id)) % 2 == 0;
-      images.rgb.at<cv::Vec3b>(v, u) =
-          cv::Vec3b(static_cast<std::uint8_t>(40 + 3 * u), static_cast<std::uint8_t>(40 + 4 * v),
-                    static_cast<std::uint8_t>(dark ? 40 : 200));
-      images.semantic_rgb.at<cv::Vec3b>(v, u) =
-          u < kWidth / 2 ? cv::Vec3b(255, 0, 0) : cv::Vec3b(0, 0, 255);
-    }
-  }
-  return images;
+  return test::TexturedPlane(kWidth, kHeight, depth, 0.0f, static_cast<int>(id));
 }
 
 // Six keyframes side by side, each looking at its own part of a plane.

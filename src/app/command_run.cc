@@ -243,6 +243,47 @@ std::vector<std::pair<std::size_t, Pose>> TrackedFramePoses(const Trajectory& tr
   return poses;
 }
 
+// After an error in the middle of a run (a frame that cannot be read, a thread's error): the
+// frames tracked so far, the keyframes and the sparse points go to OUT/partial/ with a
+// status.json naming the error, so that a night's work is not lost; the run's usual files in
+// OUT (an earlier run's, perhaps) are left as they are. The Gaussian map is not saved: the
+// error may have come from it. Never throws (the caller is reporting the error).
+void SavePartialRun(const std::filesystem::path& out_dir, System* system, const std::string& error,
+                    std::size_t frames_read, std::size_t frames_in_sequence) {
+  const std::filesystem::path partial = out_dir / "partial";
+  try {
+    system->Abandon();
+    const Trajectory trajectory = system->EstimatedTrajectory();
+    const Trajectory keyframes = system->KeyFrameTrajectory();
+    std::vector<std::shared_ptr<slam::MapPoint>> points;
+    {
+      const slam::Map::ReadLock lock = system->map().LockForReading();
+      points = system->map().MapPoints();
+    }
+    std::filesystem::create_directories(partial);
+    WriteTumTrajectory(partial / "trajectory.txt", trajectory);
+    WriteTumTrajectory(partial / "keyframes.txt", keyframes);
+    WritePointCloud(partial / "points.ply", points);
+    const nlohmann::json status = {{"failed", true},
+                                   {"error", error},
+                                   {"frames_read", frames_read},
+                                   {"frames_in_sequence", frames_in_sequence},
+                                   {"frames_in_trajectory", trajectory.size()},
+                                   {"keyframes", keyframes.size()},
+                                   {"map_points", points.size()}};
+    WriteFileAtomically(partial / "status.json",
+                        [&status](std::ostream& file) { file << status.dump(2) << "\n"; });
+    fmt::print(stderr,
+               "run: stopped by the error below after {} of {} frames; the {} frames tracked, "
+               "{} keyframes and {} points are in {}\n",
+               frames_read, frames_in_sequence, trajectory.size(), keyframes.size(), points.size(),
+               partial.string());
+  } catch (const std::exception& nested) {
+    fmt::print(stderr, "run: could not save what was tracked to {}: {}\n", partial.string(),
+               nested.what());
+  }
+}
+
 int RunRun(const RunArguments& arguments) {
   const Clock::time_point start = Clock::now();
   const ComputeDevice device = ResolveDeviceArgument(arguments.device);
@@ -357,36 +398,44 @@ int RunRun(const RunArguments& arguments) {
   std::size_t frames_dropped = 0;
   const double first_timestamp = frames > 0 ? dataset->timestamp(0) : 0.0;
   const Clock::time_point feed_start = Clock::now();
-  for (std::size_t index = 0; index < frames && !StopSignals::Stopped(); ++index) {
-    if (arguments.realtime) {
-      const auto due =
-          feed_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
-                           dataset->timestamp(index) - first_timestamp));
-      std::this_thread::sleep_until(due);
-      if (system.QueuedFrames() >= 2) {
-        ++frames_dropped;
-        frames_read = index + 1;
-        continue;
+  SystemResult result;
+  double feeding_seconds = 0.0;
+  bool interrupted = false;
+  try {
+    for (std::size_t index = 0; index < frames && !StopSignals::Stopped(); ++index) {
+      if (arguments.realtime) {
+        const auto due =
+            feed_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                             dataset->timestamp(index) - first_timestamp));
+        std::this_thread::sleep_until(due);
+        if (system.QueuedFrames() >= 2) {
+          ++frames_dropped;
+          frames_read = index + 1;
+          continue;
+        }
       }
+      system.AddFrame(dataset->Load(index));
+      frames_read = index + 1;
+      progress.Update(system.status(), /*finishing=*/false);
     }
-    system.AddFrame(dataset->Load(index));
-    frames_read = index + 1;
-    progress.Update(system.status(), /*finishing=*/false);
+    interrupted = StopSignals::Stopped();
+    if (interrupted) {
+      spdlog::warn(
+          "{}: stopped reading at frame {} of {}; tracking, mapping and writing what was "
+          "read (a second signal ends the process at once)",
+          StopSignals::Name(), frames_read, frames);
+    }
+    feeding_seconds = SecondsSince(feed_start);
+    fmt::print(stderr,
+               "run: last frame read; finishing mapping and loop closing, then {} "
+               "refinement iterations\n",
+               options.gaussian_mapping ? options.final_iterations : 0);
+    result = system.Finish(
+        [&progress](const SystemStatus& status) { progress.Update(status, /*finishing=*/true); });
+  } catch (const std::exception& error) {
+    SavePartialRun(out_dir, &system, error.what(), frames_read, frames);
+    throw;
   }
-  const bool interrupted = StopSignals::Stopped();
-  if (interrupted) {
-    spdlog::warn(
-        "{}: stopped reading at frame {} of {}; tracking, mapping and writing what was "
-        "read (a second signal ends the process at once)",
-        StopSignals::Name(), frames_read, frames);
-  }
-  const double feeding_seconds = SecondsSince(feed_start);
-  fmt::print(stderr,
-             "run: last frame read; finishing mapping and loop closing, then {} "
-             "refinement iterations\n",
-             options.gaussian_mapping ? options.final_iterations : 0);
-  const SystemResult result = system.Finish(
-      [&progress](const SystemStatus& status) { progress.Update(status, /*finishing=*/true); });
   progress.Update(system.status(), /*finishing=*/true, /*force_sample=*/true);
 
   // Outputs.

@@ -327,6 +327,22 @@ SystemResult System::Finish(const std::function<void(const SystemStatus&)>& on_p
   return result;
 }
 
+void System::Abandon() noexcept {
+  finished_ = true;
+  // The tracker tracks the (at most two) frames still queued, unless it is what failed; then
+  // destroying the threads stops them: the tracker first (it feeds local mapping), then local
+  // mapping and loop closing in their safe order (StopMappingThreads). The Gaussian thread is
+  // left: it only trains, and the trajectory and the sparse map do not need it.
+  if (tracking_thread_ != nullptr) {
+    try {
+      tracking_thread_->Finish();
+    } catch (...) {  // the tracker's own error, already being reported
+    }
+  }
+  tracking_thread_.reset();
+  stop_in_order_.reset();
+}
+
 SystemStatus System::status() const {
   SystemStatus status;
   status.frames_added = frames_added_.load();

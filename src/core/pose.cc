@@ -1,5 +1,8 @@
 #include "rgbds/core/pose.h"
 
+#include <algorithm>
+#include <limits>
+
 #include <Eigen/SVD>
 
 namespace rgbds {
@@ -15,15 +18,23 @@ Pose MakePose(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& transla
   return MakePose(rotation.normalized().toRotationMatrix(), translation);
 }
 
-bool IsValidRigidTransform(const Eigen::Matrix4d& matrix, double tolerance) {
-  if (!matrix.allFinite()) return false;
-  if ((matrix.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > tolerance) {
-    return false;
-  }
+double RigidTransformError(const Eigen::Matrix4d& matrix) {
+  if (!matrix.allFinite()) return std::numeric_limits<double>::infinity();
   const Eigen::Matrix3d rotation = matrix.topLeftCorner<3, 3>();
+  if (!(rotation.determinant() > 0.0)) return std::numeric_limits<double>::infinity();
+  const double last_row_error =
+      (matrix.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff();
   const double orthonormality_error =
       (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  return orthonormality_error <= tolerance && rotation.determinant() > 0.0;
+  return std::max(last_row_error, orthonormality_error);
+}
+
+bool IsValidRigidTransform(const Eigen::Matrix4d& matrix, double tolerance) {
+  return RigidTransformError(matrix) <= tolerance;
+}
+
+Pose Renormalised(const Pose& pose) {
+  return MakePose(Eigen::Quaterniond(pose.linear()), pose.translation());
 }
 
 Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& matrix) {

@@ -27,6 +27,18 @@ float Logit(float p) { return std::log(p / (1.0f - p)); }
 
 bool IsFinitePose(const Pose& pose) { return pose.matrix().allFinite(); }
 
+// Keyframe poses must be rigid to 1e-3 (they come from the SLAM back-end, whose poses are
+// re-normalised after every optimisation); the error names the keyframe and how far off it is.
+void CheckKeyframePose(const Pose& T_world_cam, const char* which, std::uint32_t id) {
+  const double error = RigidTransformError(T_world_cam.matrix());
+  RGBDS_CHECK(
+      error <= 1e-3,
+      "Gaussian mapper: {} of keyframe {} is not a finite rigid transform (deviation {:.3g}, "
+      "expected <= 1e-3; translation {:.6g} {:.6g} {:.6g})",
+      which, id, error, T_world_cam.translation().x(), T_world_cam.translation().y(),
+      T_world_cam.translation().z());
+}
+
 // Copies row `from` of every per-Gaussian array of `model` to row `to`.
 void CopyGaussian(GaussianModel& model, std::size_t from, std::size_t to) {
   model.position_x[to] = model.position_x[from];
@@ -192,8 +204,7 @@ long long GaussianMapper::KeyframeUses(std::uint32_t id) const { return FindKeyf
 std::size_t GaussianMapper::AddKeyframe(std::uint32_t id, const Pose& T_world_cam,
                                         const ImagePyramidInput& images) {
   RGBDS_CHECK(!HasKeyframe(id), "Gaussian mapper: keyframe id {} was already added", id);
-  RGBDS_CHECK(IsFinitePose(T_world_cam) && IsValidRigidTransform(T_world_cam.matrix(), 1e-3),
-              "Gaussian mapper: pose of keyframe {} is not a finite rigid transform", id);
+  CheckKeyframePose(T_world_cam, "pose", id);
   const Clock::time_point start = Clock::now();
   Keyframe keyframe;
   keyframe.id = id;
@@ -288,8 +299,7 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
 }
 
 void GaussianMapper::UpdateKeyframePose(std::uint32_t id, const Pose& T_world_cam) {
-  RGBDS_CHECK(IsFinitePose(T_world_cam) && IsValidRigidTransform(T_world_cam.matrix(), 1e-3),
-              "Gaussian mapper: new pose of keyframe {} is not a finite rigid transform", id);
+  CheckKeyframePose(T_world_cam, "new pose", id);
   Keyframe& keyframe = FindKeyframe(id);
   const Pose correction = T_world_cam * keyframe.T_world_cam.inverse();
   keyframe.T_world_cam = T_world_cam;
@@ -659,9 +669,7 @@ void GaussianMapper::RestoreKeyframe(const GaussianKeyframeState& state,
                                      const ImagePyramidInput& images) {
   RGBDS_CHECK(!HasKeyframe(state.id), "Gaussian mapper: keyframe id {} was already added",
               state.id);
-  RGBDS_CHECK(
-      IsFinitePose(state.T_world_cam) && IsValidRigidTransform(state.T_world_cam.matrix(), 1e-3),
-      "Gaussian mapper: pose of restored keyframe {} is not a finite rigid transform", state.id);
+  CheckKeyframePose(state.T_world_cam, "restored pose", state.id);
   Keyframe keyframe;
   keyframe.id = state.id;
   keyframe.T_world_cam = state.T_world_cam;

@@ -105,7 +105,7 @@ std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
       new_pose[keyframe] = found->second;
     } else if (keyframe->parent != nullptr && new_pose.count(keyframe->parent) != 0) {
       const Pose T_cam_parent = keyframe->T_cam_world * keyframe->parent->T_world_cam();
-      new_pose[keyframe] = T_cam_parent * new_pose.at(keyframe->parent);
+      new_pose[keyframe] = Renormalised(T_cam_parent * new_pose.at(keyframe->parent));
     }
     for (KeyFrame* child : keyframe->children) queue.push_back(child);
   }

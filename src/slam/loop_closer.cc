@@ -382,7 +382,7 @@ void LoopCloser::Correct(KeyFrame* keyframe, const Verified& verified) {
     for (KeyFrame* member : connected) {
       if (member->bad) continue;
       uncorrected[member] = member->T_cam_world;
-      member->T_cam_world = member->T_cam_world * C.inverse();
+      member->T_cam_world = Renormalised(member->T_cam_world * C.inverse());
       for (const auto& point : member->map_points) {
         if (point == nullptr || point->bad || !moved.insert(point.get()).second) continue;
         point->p_world = C * point->p_world;

@@ -281,7 +281,7 @@ void Map::SetBad(KeyFrame* keyframe, const WriteLock& lock) {
   keyframe->children.clear();
   if (keyframe->parent != nullptr) {
     keyframe->parent->children.erase(keyframe);
-    keyframe->T_cam_parent = keyframe->T_cam_world * keyframe->parent->T_world_cam();
+    keyframe->T_cam_parent = Renormalised(keyframe->T_cam_world * keyframe->parent->T_world_cam());
   }
   keyframe->bad = true;
   auto found = keyframes_.find(keyframe->id);
@@ -384,7 +384,8 @@ Pose Map::KeyFramePose(const KeyFrame* keyframe) const {
     T_cam_current = T_cam_current * current->T_cam_parent;
     current = current->parent;
   }
-  return T_cam_current * current->T_cam_world;
+  return current == keyframe ? current->T_cam_world
+                             : Renormalised(T_cam_current * current->T_cam_world);
 }
 
 }  // namespace rgbds::slam

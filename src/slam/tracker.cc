@@ -166,11 +166,12 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     if (tracked) {
       record.reference = reference_keyframe_;
       record.T_cam_reference =
-          *current_.T_cam_world * map_->KeyFramePose(reference_keyframe_).inverse();
+          Renormalised(*current_.T_cam_world * map_->KeyFramePose(reference_keyframe_).inverse());
       if (!trajectory_.empty() && trajectory_.back().reference != nullptr) {
         const TrajectoryRecord& previous = trajectory_.back();
-        velocity = *current_.T_cam_world *
-                   (previous.T_cam_reference * map_->KeyFramePose(previous.reference)).inverse();
+        velocity = Renormalised(
+            *current_.T_cam_world *
+            (previous.T_cam_reference * map_->KeyFramePose(previous.reference)).inverse());
       }
     }
   }
@@ -605,7 +606,8 @@ void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record)
   {
     Map::WriteLock lock = map_->LockForWriting();
     // The map may have been corrected since the frame was tracked.
-    current_.T_cam_world = record->T_cam_reference * map_->KeyFramePose(record->reference);
+    current_.T_cam_world =
+        Renormalised(record->T_cam_reference * map_->KeyFramePose(record->reference));
     auto created = std::make_shared<KeyFrame>(map_->NextKeyFrameId(), current_, ImagesOf(data),
                                               CurrentBagOfWords());
     for (std::size_t i = 0; i < current_.size(); ++i) {

@@ -29,6 +29,11 @@ budget=(--iterations-per-keyframe 5 --final-iterations 10 --device cpu)
   "${budget[@]}" --no-eval >/dev/null 2>&1 || fail "map of the good sequence exited non-zero"
 "$binary" run --config "$synth/settings.yaml" --dataset "$synth" --out "$base/run" "${budget[@]}" \
   --no-eval >/dev/null 2>&1 || fail "run of the good sequence exited non-zero"
+# A sequence the tracker starts a map on (64x48 has too few corners), for the error in the middle
+# of a run that saves what was tracked.
+tracked=$base/tracked
+"$binary" synth --out "$tracked" --frames 150 --width 160 --height 120 >/dev/null 2>&1 ||
+  fail "synth of the tracked sequence exited non-zero"
 for file in "$base/map_run/gaussians.ply" "$base/map_run/trajectory.txt" "$base/run/map/gaussians.bin"; do
   [ -s "$file" ] || fail "the good inputs lack $file"
 done
@@ -113,7 +118,10 @@ make_missing_dataset() { cp "$synth/settings.yaml" "$1/"; }
 make_empty_folder() { mkdir -p "$1/dataset"; }
 make_empty_folder_with_settings() { mkdir -p "$1/dataset" && cp "$synth/settings.yaml" "$1/"; }
 make_missing_middle_frame() { copy_synth "$1" && rm "$1/dataset/rgb/rgb_4.png"; }
-make_truncated_png() { copy_synth "$1" && truncate_to "$1/dataset/rgb/rgb_3.png" 300; }
+make_truncated_png() {
+  cp -r "$tracked" "$1/dataset" && cp "$tracked/settings.yaml" "$1/" &&
+    truncate_to "$1/dataset/rgb/rgb_6.png" 300
+}
 make_truncated_depth_png() { copy_synth "$1" && truncate_to "$1/dataset/depth/depth_0.png" 200; }
 make_truncated_jpeg() {
   nice_layout "$1" && cp "$synth/settings.yaml" "$1/"
@@ -242,6 +250,26 @@ guarded() {
 }
 
 # Checksums of every file under the folders given (path relative to $work).
+# A run stopped by an error in the middle saves what it tracked in partial/: every file, a
+# status.json that names the error printed, and a trajectory of as many poses as it says.
+check_partial() {
+  local name=$1 partial=$2 log=$3 file
+  for file in trajectory.txt keyframes.txt points.ply status.json; do
+    [ -s "$partial/$file" ] || [ "$file" = trajectory.txt ] || [ "$file" = keyframes.txt ] ||
+      fail "$name: partial/$file missing or empty"
+  done
+  grep -q '"failed": true' "$partial/status.json" || fail "$name: partial/status.json does not say failed"
+  local error
+  error=$(sed -n 's/^rgbds_slam: error: //p' "$log" | head -n 1)
+  grep -qF "\"error\": $(printf '%s' "$error" | sed 's/[\"]/\\&/g; s/^/"/; s/$/"/')" "$partial/status.json" ||
+    fail "$name: partial/status.json does not hold the error printed ($error)"
+  local poses expected_poses
+  poses=$(grep -vc '^#' "$partial/trajectory.txt")
+  expected_poses=$(sed -n 's/^ *"frames_in_trajectory": \([0-9]*\).*/\1/p' "$partial/status.json")
+  [ "$poses" = "$expected_poses" ] || fail "$name: partial/trajectory.txt has $poses poses, status.json says $expected_poses"
+  grep -qF "are in $partial" "$log" || fail "$name: no line says where partial/ is"
+}
+
 snapshot() { (cd "$work" && find "${@#"$work"/}" -type f -print0 2>/dev/null | sort -z | xargs -0 -r md5sum); }
 
 printf 'name\tcommand\texpected\tresult\n' >"$work/results.tsv"
@@ -275,10 +303,20 @@ row() {
     [ "$(grep -c '^rgbds_slam: error:' "$stderr_log")" -le 1 ] || fail "$name: more than one error line"
     snapshot "$case_dir" "$out_dir" >"$after"
     # Nothing that existed is changed or removed, and nothing is added but the log that `run`
-    # starts when it starts reading frames (a bad frame in the middle is found then).
+    # starts when it starts reading frames and, for an error found after that (a bad frame in the
+    # middle), what was tracked before it, in partial/.
     local changes
-    changes=$(diff "$before" "$after" | grep '^[<>]' | grep -v "^>  *[0-9a-f]*  out/$name/run.log$")
+    changes=$(diff "$before" "$after" | grep '^[<>]' |
+      grep -v "^>  *[0-9a-f]*  out/$name/\(run.log\|partial/\(trajectory.txt\|keyframes.txt\|points.ply\|status.json\)\)$")
     [ -z "$changes" ] || fail "$name: the files changed: $(echo "$changes" | tr '\n' ' ')"
+    if [ -e "$out_dir/partial" ]; then
+      check_partial "$name" "$out_dir/partial" "$stderr_log"
+      # rgb_6.png is the seventh frame: the six before it are tracked and saved.
+      [ "$name" != truncated_png ] || [ "$(grep -vc '^#' "$out_dir/partial/trajectory.txt")" = 6 ] ||
+        fail "$name: partial/trajectory.txt does not hold frames 0 to 5"
+    elif [ "$name" = truncated_png ]; then
+      fail "$name: no partial/ with the frames tracked before the bad frame"
+    fi
   else
     guarded "${arguments[@]}" >"$stderr_log" 2>&1
     [ "$status" -eq 0 ] || fail "$name: exit status $status, expected 0: $(tail -n 2 "$stderr_log")"
@@ -321,9 +359,9 @@ row empty_folder_with_settings        "the dataset folder is empty (layout from 
 row missing_middle_frame              "rgb/rgb_4.png deleted" \
   "$MAP" \
   "error missing rgb image of frame 4: .*rgb/rgb_4.png does not exist"
-row truncated_png                     "rgb/rgb_3.png cut to 300 bytes (a frame map skips: no keyframe)" \
-  "run $S $D --out {out} --no-gaussian --no-eval" \
-  "error cannot decode rgb image .*rgb_3.png (truncated or not an image)"
+row truncated_png                     "rgb/rgb_6.png of a 160x120 sequence cut to 300 bytes (frames 0-5 go to partial/)" \
+  "run $S $D --out {out} --no-gaussian --no-eval --max-frames 12" \
+  "error cannot decode rgb image .*rgb_6.png (truncated or not an image)"
 row truncated_depth_png               "depth/depth_0.png cut to 200 bytes" \
   "info $S $D" \
   "error cannot decode depth image .*depth_0.png (truncated or not an image)"

@@ -7,6 +7,7 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <filesystem>
 #include <fstream>
@@ -20,6 +21,7 @@
 #include <opencv2/core.hpp>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/pose.h"
 #include "rgbds/core/settings.h"
 #include "rgbds/eval/trajectory_evaluation.h"
 #include "rgbds/features/vocabulary.h"
@@ -157,12 +159,18 @@ struct RunResult {
   std::size_t keyframes = 0;   // good keyframes in the map at the end
   std::size_t map_points = 0;  // good points
   LocalMappingStats mapping;
+  // The largest RigidTransformError of a keyframe pose at the end (round-off: ~1e-15).
+  double keyframe_pose_error = 0.0;
 };
 
 inline void SummariseMap(const Map& map, RunResult* result) {
   const Map::ReadLock lock = map.LockForReading();
   result->keyframes = map.KeyFrameCount();
   result->map_points = map.MapPointCount();
+  for (const KeyFrame* keyframe : map.KeyFrames()) {
+    result->keyframe_pose_error = std::max(
+        result->keyframe_pose_error, RigidTransformError(map.KeyFramePose(keyframe).matrix()));
+  }
 }
 
 // Sequential mode: local mapping inline after each keyframe (deterministic).

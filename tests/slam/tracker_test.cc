@@ -148,6 +148,13 @@ TEST_F(TrackerEndToEnd, SequentialModeTracksEveryFrameWithinTheAteBound) {
   EXPECT_GT(result.map_points, 500u);
   EXPECT_GT(result.mapping.bundle_adjustments, 0u);
   ExpectTrajectoryOf(result, frames, 0);
+  // Poses stay rigid to round-off: a frame's pose relative to its keyframe and each new
+  // keyframe's pose are renormalised, or their non-orthonormality doubles from keyframe to
+  // keyframe (a 100k-frame run stopped on it).
+  EXPECT_LT(result.keyframe_pose_error, 1e-12);
+  for (const StampedPose& pose : result.trajectory) {
+    EXPECT_LT(RigidTransformError(pose.T_world_cam.matrix()), 1e-12) << "t = " << pose.timestamp;
+  }
   const double ate = test_support::AteRmse(result.trajectory, sequence_->ReferenceOf(frames));
   EXPECT_LT(ate, kSequentialAteBound);
   RecordProperty("ate_rmse_m", std::to_string(ate));

@@ -125,6 +125,14 @@ class System {
   // `on_progress` (may be empty) is called about twice a second during the final refinement.
   SystemResult Finish(const std::function<void(const SystemStatus&)>& on_progress = {});
 
+  // After an error of any thread (or of the caller's, e.g. a frame that cannot be read): tracks
+  // the frames already queued (unless tracking is what failed), then stops local mapping and
+  // loop closing where they are (queued keyframes are dropped; errors they hit meanwhile are
+  // ignored: the caller is reporting one), without the final steps, so that what was tracked
+  // can be read and saved. Afterwards only status(),
+  // map(), EstimatedTrajectory() and KeyFrameTrajectory() may be called. Never throws.
+  void Abandon() noexcept;
+
   SystemStatus status() const;
 
   // The map database (its lock guards it while threads run), the trajectory of every tracked

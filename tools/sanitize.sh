@@ -51,14 +51,19 @@ cmake "${generator[@]}" -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDeb
 cmake --build "$build_dir" -j "$jobs"
 built=$(date +%s)
 
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_init_order=1:check_initialization_order=1 ${ASAN_OPTIONS:-}"
+# The suite runs without ASan's fake stacks (detect_stack_use_after_return: 1.5x slower on the
+# SLAM tests); the fuzzers, whose inputs reach the parsers' stack buffers, run with them.
+asan_options="detect_leaks=1:abort_on_error=1:strict_init_order=1:check_initialization_order=1"
+user_asan_options=${ASAN_OPTIONS:-}
+export ASAN_OPTIONS="$asan_options:detect_stack_use_after_return=0 $user_asan_options"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1 ${UBSAN_OPTIONS:-}"
 export LSAN_OPTIONS="suppressions=$root/tools/lsan.supp ${LSAN_OPTIONS:-}"
 # The browser tests run Chromium, which is not instrumented; everything else runs here.
 ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" -LE browser
 tested=$(date +%s)
 
-RGBDS_JOBS=$jobs bash "$root/tools/fuzz.sh" "$build_dir" "$fuzz_seconds"
+ASAN_OPTIONS="$asan_options:detect_stack_use_after_return=1 $user_asan_options" \
+  RGBDS_JOBS=$jobs bash "$root/tools/fuzz.sh" "$build_dir" "$fuzz_seconds"
 echo "sanitize: build $((built - start)) s; the test suite passed under ASan + UBSan" \
   "($((tested - built)) s); the fuzzers ran ${fuzz_seconds} s each without a finding" \
   "($(($(date +%s) - tested)) s)"

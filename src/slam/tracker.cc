@@ -70,6 +70,8 @@ void TrackerOptions::Check() const {
   RGBDS_CHECK(min_inliers > 0 && min_inliers_after_relocalisation > 0,
               "tracker inlier thresholds are {} and {}, expected > 0", min_inliers,
               min_inliers_after_relocalisation);
+  RGBDS_CHECK(max_dropout_frames >= 0, "tracker max_dropout_frames is {}, expected >= 0",
+              max_dropout_frames);
   RGBDS_CHECK(max_frames_between_keyframes > 0,
               "tracker max_frames_between_keyframes is {}, expected > 0",
               max_frames_between_keyframes);
@@ -158,11 +160,12 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
       // is trusted.
       if (!tracked) tracked = TrackReferenceKeyFrame(/*prediction_failed=*/use_motion_model);
     } else {
-      tracked = Relocalise();
+      stats.bridged = TrackThroughDropout();
+      tracked = stats.bridged || Relocalise();
       stats.relocalised = tracked;
     }
     if (tracked) tracked = TrackLocalMap(&inliers);
-    if (!tracked && stats.relocalised) stats.relocalised = false;
+    if (!tracked) stats.relocalised = stats.bridged = false;
     if (tracked) {
       record.reference = reference_keyframe_;
       record.T_cam_reference =
@@ -179,6 +182,8 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
   if (tracked) {
     state_ = TrackingState::kOk;
     velocity_ = velocity;
+    velocity_at_loss_.reset();
+    frames_lost_ = 0;
     bool need_keyframe = false;
     {
       const Map::ReadLock lock = map_->LockForReading();
@@ -196,6 +201,8 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     current_.DiscardOutliers();
     stats.matches = inliers;
   } else {
+    if (state_ == TrackingState::kOk) velocity_at_loss_ = velocity_;
+    ++frames_lost_;
     state_ = TrackingState::kLost;
     velocity_.reset();
     std::size_t keyframes = 0;
@@ -377,6 +384,29 @@ bool Tracker::TrackWithMotionModel() {
   return OptimizeAndKeepInliers() >= 10;
 }
 
+bool Tracker::TrackThroughDropout() {
+  if (!velocity_at_loss_ || frames_lost_ > options_.max_dropout_frames || !last_.T_cam_world) {
+    return false;
+  }
+  // The last tracked frame moved on at its velocity through the lost frames and this one.
+  Pose predicted = *last_.T_cam_world;
+  for (int k = 0; k <= frames_lost_; ++k) predicted = Renormalised(*velocity_at_loss_ * predicted);
+  UpdateLastFrame();
+  current_.T_cam_world = predicted;
+  current_.ClearMatches();
+  // The extrapolation's error grows with the frames lost: a wider window than the motion
+  // model's; TrackLocalMap then asks for the relocalisation's inlier count.
+  const double radius = std::min(15.0 * (1 + frames_lost_), 60.0);
+  const int matches = SearchByProjection(last_, radius, &current_);
+  if (matches < 20 || OptimizeAndKeepInliers() < 10) return false;
+  reference_keyframe_ = last_.reference_keyframe != nullptr && !last_.reference_keyframe->bad
+                            ? last_.reference_keyframe
+                            : reference_keyframe_;
+  current_.reference_keyframe = reference_keyframe_;
+  last_relocalisation_frame_id_ = current_.id;
+  return true;
+}
+
 void Tracker::UpdateLocalMap() {
   // The odometry-horizon test hook: keyframes (and points) older than the newest N are left out.
   const std::int64_t oldest_id =
@@ -546,6 +576,12 @@ std::vector<KeyFrame*> Tracker::RelocalisationCandidates() {
 }
 
 bool Tracker::Relocalise() {
+  // Every candidate is tried and the pose with the most inliers wins, not the first that passes:
+  // on repeated texture (stripes, tiles) one candidate's matches can agree on a pose shifted by
+  // the pattern's period, with fewer inliers than the true pose gets from another candidate.
+  std::optional<Frame> best;
+  KeyFrame* best_candidate = nullptr;
+  int best_inliers = 0;
   for (KeyFrame* candidate : RelocalisationCandidates()) {
     if (candidate->bad) continue;
     current_.ClearMatches();
@@ -554,16 +590,21 @@ bool Tracker::Relocalise() {
                             : SearchByDescriptors(*candidate, 0.75f, &current_);
     if (matches < 15) continue;
     if (!PoseFromPnpRansac(10)) continue;
-    if (OptimizeCurrentPose() < 10) continue;
+    const int inliers = OptimizeCurrentPose();
+    if (inliers < 10 || inliers <= best_inliers) continue;
     current_.DiscardOutliers();
-    reference_keyframe_ = candidate;
-    current_.reference_keyframe = candidate;
-    last_relocalisation_frame_id_ = current_.id;
-    // The motion model restarts from here; TrackLocalMap decides whether this holds.
-    last_.T_cam_world = current_.T_cam_world;
-    return true;
+    best = current_;
+    best_candidate = candidate;
+    best_inliers = inliers;
   }
-  return false;
+  if (!best) return false;
+  current_ = std::move(*best);
+  reference_keyframe_ = best_candidate;
+  current_.reference_keyframe = best_candidate;
+  last_relocalisation_frame_id_ = current_.id;
+  // The motion model restarts from here; TrackLocalMap decides whether this holds.
+  last_.T_cam_world = current_.T_cam_world;
+  return true;
 }
 
 bool Tracker::NeedNewKeyFrame(int inliers) const {

@@ -222,8 +222,10 @@ TEST_F(TrackerEndToEnd, FramesWithoutValidDepthLeaveTheTrackerUninitialised) {
 
 TEST_F(TrackerEndToEnd, BlackFramesInAnEstablishedMapAreLostThenRelocalised) {
   // Frames 40 to 44 black without depth: the map then has more than 5 keyframes, so the tracker
-  // keeps it and relocalises at the first real frame (6 frames, ~35 cm and ~20 degrees, after the
-  // last tracked one).
+  // keeps it and finds its pose again at the first real frame (6 frames, ~35 cm and ~20 degrees,
+  // after the last tracked one), by the motion model over the dropout. (Relocalisation with no
+  // prior can settle here on a pose shifted by the period of the striped fabric: it did under
+  // clang, 12 cm off, with more inliers than the true pose got.)
   std::vector<FrameData> frames = sequence_->Frames(0, test_support::kTrackedFrames);
   for (std::size_t i = 40; i < 45; ++i) frames[i] = Blanked(frames[i], true, true);
   const RunResult result = Run(frames);
@@ -234,6 +236,7 @@ TEST_F(TrackerEndToEnd, BlackFramesInAnEstablishedMapAreLostThenRelocalised) {
     EXPECT_FALSE(result.stats[i].new_map);
   }
   EXPECT_TRUE(result.stats[45].relocalised) << states;
+  EXPECT_TRUE(result.stats[45].bridged) << states;
   for (std::size_t i = 45; i < frames.size(); ++i) {
     EXPECT_EQ(result.stats[i].state, TrackingState::kOk) << "frame " << i << ": " << states;
   }
@@ -338,6 +341,8 @@ TEST_F(TrackerEndToEnd, JumpingBackToAMappedPlaceRelocalises) {
   ASSERT_GT(recovered_at, 0u) << states;
   EXPECT_LE(recovered_at, 62u) << states;
   EXPECT_TRUE(result.stats[recovered_at].relocalised) << states;
+  // A camera carried elsewhere is found by relocalisation, not by the motion model.
+  EXPECT_FALSE(result.stats[recovered_at].bridged) << states;
   for (std::size_t i = recovered_at; i < frames.size(); ++i) {
     EXPECT_EQ(result.stats[i].state, TrackingState::kOk) << "frame " << i << ": " << states;
   }

@@ -56,6 +56,12 @@ struct TrackerOptions {
   bool keep_keyframe_images = false;
   // A lost tracker with at most this many keyframes in the map starts a new map.
   int reset_when_lost_with_keyframes = 5;
+  // A dropout (black or depthless frames, a covered lens) of at most this many frames is
+  // bridged by the motion model before relocalising: the pose it extrapolates over the lost
+  // frames seeds a projection search, which on repeated texture (stripes, tiles) finds the true
+  // pose where relocalisation, with no prior, can settle on one shifted by the pattern's period.
+  // 0: always relocalise.
+  int max_dropout_frames = 10;
   PoseOptimizationOptions pose_optimization;
   // Test hook (0 = off): the local map is limited to the newest this many keyframes and the
   // points they created, as if the scene were too large for older parts to come back into view.
@@ -83,8 +89,9 @@ struct FrameTrackingStats {
   int features_with_depth = 0;
   int matches = 0;  // pose-optimisation inliers that are map points
   bool keyframe = false;
-  bool relocalised = false;
-  bool new_map = false;  // the map was (re)started on this frame
+  bool relocalised = false;  // tracked again after being lost
+  bool bridged = false;      // ... by the motion model over a short dropout, not by relocalising
+  bool new_map = false;      // the map was (re)started on this frame
   double extraction_ms = 0.0;
   double tracking_ms = 0.0;  // everything after the extraction, except inline_mapping_ms
   // Time the keyframe sink took on this thread (sequential mode runs local mapping there; a
@@ -130,6 +137,8 @@ class Tracker {
   // motion prediction just failed, from the last pose) and optimisation.
   bool TrackReferenceKeyFrame(bool prediction_failed);
   bool TrackWithMotionModel();
+  // After a short dropout: the motion model over the lost frames (see max_dropout_frames).
+  bool TrackThroughDropout();
   bool TrackLocalMap(int* inliers);
   bool Relocalise();
   // EPnP RANSAC over the current matches: on success sets the pose and keeps only the inlier
@@ -167,7 +176,9 @@ class Tracker {
   std::int64_t next_frame_id_ = 0;
   Frame current_;
   Frame last_;
-  std::optional<Pose> velocity_;  // T_current_last of the last tracked step
+  std::optional<Pose> velocity_;          // T_current_last of the last tracked step
+  std::optional<Pose> velocity_at_loss_;  // velocity_ when tracking was lost
+  int frames_lost_ = 0;                   // frames since the last tracked one
   KeyFrame* reference_keyframe_ = nullptr;
   KeyFrame* last_keyframe_ = nullptr;
   std::int64_t last_keyframe_frame_id_ = 0;

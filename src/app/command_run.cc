@@ -27,7 +27,9 @@
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/clock.h"
 #include "rgbds/core/error.h"
+#include "rgbds/eval/run_evaluation.h"
 #include "rgbds/eval/timing_summary.h"
+#include "rgbds/eval/trajectory_alignment.h"
 #include "rgbds/features/vocabulary.h"
 #include "rgbds/gaussian/render_images.h"
 #include "rgbds/io/trajectory_io.h"
@@ -536,20 +538,30 @@ int RunRun(const RunArguments& arguments) {
       out_dir.string());
 
   if (evaluation_options) {
-    if (trajectory.empty()) {
-      spdlog::warn("no frame was tracked: nothing to evaluate");
-    } else if (dataset->ReferenceTrajectory().empty()) {
+    const nlohmann::json status = {{"interrupted", interrupted},
+                                   {"frames_read", frames_read},
+                                   {"frames_in_sequence", frames},
+                                   {"frames_dropped", frames_dropped},
+                                   {"frames_tracked", result.frames.size() - lost},
+                                   {"device", DeviceDescription(device)}};
+    // The trajectory alignment needs 3 poses (1 without alignment): a run that tracked fewer (one
+    // stopped early, a sequence that never starts a map) is not evaluated, and its metrics.json
+    // says why, next to the run's status.
+    const std::size_t poses_needed =
+        evaluation_options->trajectory.alignment == AlignmentKind::kNone ? 1 : 3;
+    if (dataset->ReferenceTrajectory().empty()) {
       spdlog::warn(
           "dataset {} has no ground-truth poses: run not evaluated (no metrics.json, "
           "no report.html)",
           dataset->root().string());
+    } else if (trajectory.size() < poses_needed) {
+      const std::string reason =
+          fmt::format("{} frames in the trajectory, the {} alignment needs {}", trajectory.size(),
+                      AlignmentName(evaluation_options->trajectory.alignment), poses_needed);
+      spdlog::warn("run not evaluated: {} (metrics.json has the run's status only)", reason);
+      WriteMetricsJson(out_dir / "metrics.json",
+                       {{"run", status}, {"evaluated", false}, {"not_evaluated", reason}});
     } else {
-      const nlohmann::json status = {{"interrupted", interrupted},
-                                     {"frames_read", frames_read},
-                                     {"frames_in_sequence", frames},
-                                     {"frames_dropped", frames_dropped},
-                                     {"frames_tracked", result.frames.size() - lost},
-                                     {"device", DeviceDescription(device)}};
       EvaluateAndPrint(RunFolder::Read(out_dir), *dataset, *evaluation_options, {{"run", status}});
     }
   }

@@ -235,6 +235,15 @@ check_frame_without_pose() {
   [ "$(grep -vc '^#' "$2/trajectory.txt")" -eq 6 ] || { echo "trajectory.txt does not hold the 6 frames with a pose"; return 1; }
   grep -q "warning.* 2 of 8 frames of .*frame_without_pose/dataset have no ground-truth pose; they are skipped" "$3" || { echo "no warning about the frames without a pose"; return 1; }
 }
+make_too_few_tracked_frames() { cp -r "$tracked" "$1/dataset" && cp "$tracked/settings.yaml" "$1/"; }
+check_too_few_tracked_frames() {
+  [ "$(grep -vc '^#' "$2/trajectory.txt")" -eq 2 ] || { echo "trajectory.txt does not hold the 2 frames"; return 1; }
+  grep -q '"evaluated": false' "$2/metrics.json" || { echo "metrics.json does not say the run was not evaluated"; return 1; }
+  grep -q '"not_evaluated": "2 frames in the trajectory, the se3 alignment needs 3"' "$2/metrics.json" ||
+    { echo "metrics.json does not say why"; return 1; }
+  grep -q '"interrupted": false' "$2/metrics.json" || { echo "metrics.json lacks the run's status"; return 1; }
+  grep -q "warning.*run not evaluated: 2 frames in the trajectory" "$3" || { echo "no warning"; return 1; }
+}
 check_settings_unknown_key() {
   grep -q "warning.*settings.yaml: unknown key 'Gaussian.iterationPerKeyframe' ignored" "$3" ||
     { echo "no warning naming the unknown key"; return 1; }
@@ -466,6 +475,9 @@ row vocabulary_wrong_format_track     "track --vocabulary of a pose file" \
   "error vocabulary.txt"
 row frame_without_pose                "TUM layout, no ground-truth pose near frames 3 and 4 (recovery: skipped)" \
   "$MAP" \
+  "recovers"
+row too_few_tracked_frames            "a run of 2 frames (--max-frames 2): too few poses to align (recovery: metrics.json says not evaluated)" \
+  "run $S $D --out {out} --iterations-per-keyframe 5 --final-iterations 10 --device cpu --max-frames 2" \
   "recovers"
 # Checked elsewhere, not repeated here: a missing dataset for info and track, a missing or bad
 # config, an unknown layout, a run folder without trajectory.txt, poses of another sequence,

@@ -371,15 +371,19 @@ bool Tracker::TrackReferenceKeyFrame(bool prediction_failed) {
 }
 
 bool Tracker::TrackWithMotionModel() {
-  UpdateLastFrame();
-  current_.T_cam_world = *velocity_ * *last_.T_cam_world;
-  current_.ClearMatches();
   // Few matches in the window around the prediction mean the motion model is wrong (a jump, a
   // sudden turn). ORB-SLAM then searches a window twice as wide, where wrong matches can add up
   // to a consistent but wrong pose; here the reference-keyframe fallback takes over instead,
   // whose pose comes from RANSAC over descriptor matches and does not depend on the prediction.
   constexpr double kRadius = 15.0;
-  const int matches = SearchByProjection(last_, kRadius, &current_);
+  return TrackFromPrediction(*velocity_ * *last_.T_cam_world, kRadius);
+}
+
+bool Tracker::TrackFromPrediction(const Pose& predicted, double radius) {
+  UpdateLastFrame();
+  current_.T_cam_world = predicted;
+  current_.ClearMatches();
+  const int matches = SearchByProjection(last_, radius, &current_);
   if (matches < 20) return false;
   return OptimizeAndKeepInliers() >= 10;
 }
@@ -391,14 +395,10 @@ bool Tracker::TrackThroughDropout() {
   // The last tracked frame moved on at its velocity through the lost frames and this one.
   Pose predicted = *last_.T_cam_world;
   for (int k = 0; k <= frames_lost_; ++k) predicted = Renormalised(*velocity_at_loss_ * predicted);
-  UpdateLastFrame();
-  current_.T_cam_world = predicted;
-  current_.ClearMatches();
   // The extrapolation's error grows with the frames lost: a wider window than the motion
   // model's; TrackLocalMap then asks for the relocalisation's inlier count.
   const double radius = std::min(15.0 * (1 + frames_lost_), 60.0);
-  const int matches = SearchByProjection(last_, radius, &current_);
-  if (matches < 20 || OptimizeAndKeepInliers() < 10) return false;
+  if (!TrackFromPrediction(predicted, radius)) return false;
   reference_keyframe_ = last_.reference_keyframe != nullptr && !last_.reference_keyframe->bad
                             ? last_.reference_keyframe
                             : reference_keyframe_;

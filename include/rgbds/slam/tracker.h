@@ -139,6 +139,9 @@ class Tracker {
   bool TrackWithMotionModel();
   // After a short dropout: the motion model over the lost frames (see max_dropout_frames).
   bool TrackThroughDropout();
+  // Both of the above: projection matching of the last frame's points in a window of `radius`
+  // pixels around the predicted pose, then the pose optimised (20 matches, 10 inliers needed).
+  bool TrackFromPrediction(const Pose& predicted, double radius);
   bool TrackLocalMap(int* inliers);
   bool Relocalise();
   // EPnP RANSAC over the current matches: on success sets the pose and keeps only the inlier

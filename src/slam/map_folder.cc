@@ -8,8 +8,10 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <system_error>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -108,6 +110,36 @@ T Field(const Json& object, const char* key, const fs::path& path) {
   }
 }
 
+// An integer of type T: a JSON float (1e300), a value out of T's range or a negative count is an
+// error naming the field, never a conversion (nlohmann's get<int>() of 1e300 is undefined
+// behaviour, found by the map-database fuzzer).
+template <typename T>
+T IntegerValue(const Json& value, const std::string& what, const fs::path& path) {
+  static_assert(std::is_integral_v<T>);
+  RGBDS_CHECK(value.is_number_integer(), "{}: field \"{}\" is {}, expected an integer",
+              path.string(), what, value.dump());
+  bool in_range = false;
+  if (value.is_number_unsigned()) {
+    in_range =
+        value.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<T>::max());
+  } else {
+    const std::int64_t signed_value = value.get<std::int64_t>();
+    in_range = signed_value < 0
+                   ? std::is_signed_v<T> &&
+                         signed_value >= static_cast<std::int64_t>(std::numeric_limits<T>::min())
+                   : static_cast<std::uint64_t>(signed_value) <=
+                         static_cast<std::uint64_t>(std::numeric_limits<T>::max());
+  }
+  RGBDS_CHECK(in_range, "{}: field \"{}\" is {}, expected an integer in [{}, {}]", path.string(),
+              what, value.dump(), std::numeric_limits<T>::min(), std::numeric_limits<T>::max());
+  return value.get<T>();
+}
+
+template <typename T>
+T IntegerField(const Json& object, const char* key, const fs::path& path) {
+  return IntegerValue<T>(Field<Json>(object, key, path), key, path);
+}
+
 std::uint64_t HexField(const Json& object, const char* key, const fs::path& path) {
   const std::string text = Field<std::string>(object, key, path);
   std::size_t used = 0;
@@ -128,7 +160,7 @@ MapManifest ParseManifest(const Json& json, const fs::path& path) {
   RGBDS_CHECK(format == MapManifest::kFormat, "{}: format is \"{}\", expected \"{}\"",
               path.string(), format, MapManifest::kFormat);
   MapManifest manifest;
-  manifest.version = Field<int>(json, "version", path);
+  manifest.version = IntegerField<int>(json, "version", path);
   RGBDS_CHECK(manifest.version >= 1, "{}: version {} does not exist", path.string(),
               manifest.version);
   RGBDS_CHECK(manifest.version <= MapManifest::kVersion,
@@ -143,11 +175,16 @@ MapManifest ParseManifest(const Json& json, const fs::path& path) {
     MapFileRecord record;
     record.name = Field<std::string>(file, "name", path);
     CheckFileName(record.name, path.parent_path());
-    record.size = Field<std::uint64_t>(file, "size", path);
+    record.size = IntegerField<std::uint64_t>(file, "size", path);
     record.fnv1a64 = HexField(file, "fnv1a64", path);
     manifest.files.push_back(record);
   }
-  manifest.counts = Field<std::map<std::string, std::int64_t>>(json, "counts", path);
+  const Json counts = Field<Json>(json, "counts", path);
+  RGBDS_CHECK(counts.is_object(), "{}: field \"counts\" is {}, expected an object", path.string(),
+              counts.dump());
+  for (const auto& [name, count] : counts.items()) {
+    manifest.counts[name] = IntegerValue<std::int64_t>(count, "counts." + name, path);
+  }
   if (json.contains("camera")) {
     const Json& camera = json["camera"];
     const Distortion distortion{
@@ -155,14 +192,14 @@ MapManifest ParseManifest(const Json& json, const fs::path& path) {
         Field<double>(camera, "p1", path), Field<double>(camera, "p2", path),
         Field<double>(camera, "k3", path)};
     manifest.camera = PinholeCamera(
-        Field<int>(camera, "width", path), Field<int>(camera, "height", path),
+        IntegerField<int>(camera, "width", path), IntegerField<int>(camera, "height", path),
         Field<double>(camera, "fx", path), Field<double>(camera, "fy", path),
         Field<double>(camera, "cx", path), Field<double>(camera, "cy", path), distortion);
     manifest.camera->Check(path.string() + " camera");
   }
   const Json vocabulary = Field<Json>(json, "vocabulary", path);
   manifest.vocabulary_fingerprint = HexField(vocabulary, "fingerprint", path);
-  manifest.vocabulary_words = Field<std::uint64_t>(vocabulary, "words", path);
+  manifest.vocabulary_words = IntegerField<std::uint64_t>(vocabulary, "words", path);
   return manifest;
 }
 

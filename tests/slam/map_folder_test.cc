@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <stdexcept>
 #include <string>
@@ -193,6 +194,40 @@ TEST(MapFolder, ReadingRefusesMissingTruncatedCorruptAndNewerFolders) {
 
   fs::remove(manifest);
   ExpectContains(ErrorOf([&] { ReadMapManifest(folder); }), "expected the manifest");
+}
+
+// The manifest's integers are checked, not converted: a float such as 1e300 in an integer field
+// was undefined behaviour in the JSON library's conversion (found by the map-database fuzzer; its
+// input is in tests/fuzz/regressions/map_database/).
+TEST(MapFolder, ReadingRefusesIntegerFieldsThatAreFloatsOrOutOfRange) {
+  const fs::path folder = TestFolder("integers") / "map";
+  SaveMapFolder(folder, {TextFile("a.bin", "0123456789")});
+  const fs::path manifest = folder / kMapManifestFile;
+  const nlohmann::json good = nlohmann::json::parse(ReadText(manifest));
+  ASSERT_NO_THROW(ReadMapManifest(folder));
+
+  const auto message_with = [&](const std::function<void(nlohmann::json*)>& edit) {
+    nlohmann::json json = good;
+    edit(&json);
+    WriteText(manifest, json.dump());
+    return ErrorOf([&] { ReadMapManifest(folder); });
+  };
+  std::string message = message_with([](nlohmann::json* json) { (*json)["version"] = 1e30; });
+  ExpectContains(message, manifest.string());
+  ExpectContains(message, "field \"version\" is 1e+30, expected an integer");
+  ExpectContains(message_with([](nlohmann::json* json) { (*json)["version"] = 1.5; }),
+                 "expected an integer");
+  ExpectContains(message_with([](nlohmann::json* json) { (*json)["version"] = 4294967296LL; }),
+                 "expected an integer in [-2147483648, 2147483647]");
+  ExpectContains(message_with([](nlohmann::json* json) { (*json)["counts"]["things"] = 1e300; }),
+                 "field \"counts.things\" is 1e+300, expected an integer");
+  ExpectContains(message_with([](nlohmann::json* json) { (*json)["counts"] = 3; }),
+                 "field \"counts\" is 3, expected an object");
+  ExpectContains(message_with([](nlohmann::json* json) { (*json)["files"][0]["size"] = -10; }),
+                 "field \"size\" is -10, expected an integer in [0, 18446744073709551615]");
+  ExpectContains(
+      message_with([](nlohmann::json* json) { (*json)["vocabulary"]["words"] = "many"; }),
+      "field \"words\" is \"many\", expected an integer");
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
 #include "rgbds/core/error.h"
 
@@ -59,7 +61,14 @@ FeatureGrid::FeatureGrid(const std::vector<Eigen::Vector2f>& points, const std::
               bounds.min_y, bounds.max_y);
   cell_width_inverse_ = static_cast<float>(columns) / (bounds.max_x - bounds.min_x);
   cell_height_inverse_ = static_cast<float>(rows) / (bounds.max_y - bounds.min_y);
-  cells_.assign(static_cast<std::size_t>(columns) * static_cast<std::size_t>(rows), {});
+  // Compressed rows: the points of cell c are cell_points_[cell_start_[c] .. cell_start_[c + 1]),
+  // in ascending order. Two flat arrays instead of a vector per cell: a keyframe keeps its grid
+  // for the whole run, and 64 x 48 empty vectors alone took 74 KB of it.
+  RGBDS_CHECK(points_.size() < std::numeric_limits<std::uint32_t>::max(),
+              "FeatureGrid: {} points, expected fewer than 2^32", points_.size());
+  const std::size_t cell_count = static_cast<std::size_t>(columns) * static_cast<std::size_t>(rows);
+  std::vector<std::uint32_t> cell_of(points_.size());
+  cell_start_.assign(cell_count + 1, 0);
   for (std::size_t i = 0; i < points_.size(); ++i) {
     const int column = std::clamp(
         static_cast<int>(std::floor((points_[i].x() - bounds_.min_x) * cell_width_inverse_)), 0,
@@ -67,7 +76,14 @@ FeatureGrid::FeatureGrid(const std::vector<Eigen::Vector2f>& points, const std::
     const int row = std::clamp(
         static_cast<int>(std::floor((points_[i].y() - bounds_.min_y) * cell_height_inverse_)), 0,
         rows_ - 1);
-    cells_[static_cast<std::size_t>(row * columns_ + column)].push_back(i);
+    cell_of[i] = static_cast<std::uint32_t>(row * columns_ + column);
+    ++cell_start_[cell_of[i] + 1];
+  }
+  for (std::size_t cell = 0; cell < cell_count; ++cell) cell_start_[cell + 1] += cell_start_[cell];
+  cell_points_.resize(points_.size());
+  std::vector<std::uint32_t> next(cell_start_.begin(), cell_start_.end() - 1);
+  for (std::size_t i = 0; i < points_.size(); ++i) {
+    cell_points_[next[cell_of[i]]++] = static_cast<std::uint32_t>(i);
   }
 }
 
@@ -101,7 +117,9 @@ void FeatureGrid::InArea(float x, float y, float radius, int min_level, int max_
   const int last_row = cell_row(y + radius);
   for (int row = first_row; row <= last_row; ++row) {
     for (int column = first_column; column <= last_column; ++column) {
-      for (const std::size_t index : cells_[static_cast<std::size_t>(row * columns_ + column)]) {
+      const auto cell = static_cast<std::size_t>(row * columns_ + column);
+      for (std::uint32_t k = cell_start_[cell]; k < cell_start_[cell + 1]; ++k) {
+        const std::size_t index = cell_points_[k];
         const int level = levels_[index];
         if ((min_level >= 0 && level < min_level) || (max_level >= 0 && level > max_level)) {
           continue;

@@ -80,7 +80,8 @@ class FeatureGrid {
   int rows_ = 0;
   float cell_width_inverse_ = 0.0f;
   float cell_height_inverse_ = 0.0f;
-  std::vector<std::vector<std::size_t>> cells_;
+  std::vector<std::uint32_t> cell_start_;   // columns_ * rows_ + 1 offsets into cell_points_
+  std::vector<std::uint32_t> cell_points_;  // point indices, by cell
 };
 
 // The best and second-best candidate of a descriptor search, for the ratio test.

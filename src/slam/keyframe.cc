@@ -1,7 +1,9 @@
 #include "rgbds/slam/keyframe.h"
 
 #include <algorithm>
+#include <memory>
 #include <utility>
+#include <vector>
 
 namespace rgbds::slam {
 
@@ -12,11 +14,20 @@ KeyFrame::KeyFrame(std::int64_t keyframe_id, const Frame& frame, KeyFrameImages 
       frame_index(frame.frame_index),
       timestamp(frame.timestamp),
       calibration(frame.calibration),
-      features(frame.features),
       images(std::move(keyframe_images)),
+      features(frame.features),
       bow(std::move(bag_of_words)),
       T_cam_world(frame.T_cam_world.value_or(Pose::Identity())),
       map_points(frame.features->size()) {}
+
+void KeyFrame::ReleaseMatchingData() {
+  // One empty instance for all: FeatureGrid's default is an empty grid, so searches in it find
+  // nothing instead of failing.
+  static const auto kNoFeatures = std::make_shared<const FrameFeatures>();
+  features = kNoFeatures;
+  bow.reset();
+  std::vector<std::shared_ptr<MapPoint>>().swap(map_points);
+}
 
 int KeyFrame::TrackedMapPoints(int min_observations) const {
   int count = 0;

@@ -260,10 +260,10 @@ bool LoopCloser::Verify(KeyFrame* keyframe, const std::vector<Candidate>& candid
     std::vector<PoseObservation> observations;
     std::vector<std::size_t> observed;
     const FrameCalibration& calibration = *keyframe->calibration;
-    const FrameFeatures& features = *keyframe->features;
     {
       const Map::ReadLock lock = map_->LockForReading();
       if (keyframe->bad || candidate->bad) continue;
+      const FrameFeatures& features = *keyframe->features;  // released if culled: under the lock
       SearchByProjection(*keyframe, T_cam_world, candidate->ValidMapPoints(), 7.5, &loop_matches);
       for (std::size_t i = 0; i < loop_matches.size(); ++i) {
         if (loop_matches[i] == nullptr) continue;

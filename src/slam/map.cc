@@ -284,6 +284,7 @@ void Map::SetBad(KeyFrame* keyframe, const WriteLock& lock) {
     keyframe->T_cam_parent = Renormalised(keyframe->T_cam_world * keyframe->parent->T_world_cam());
   }
   keyframe->bad = true;
+  keyframe->ReleaseMatchingData();
   auto found = keyframes_.find(keyframe->id);
   if (found != keyframes_.end()) {
     culled_keyframes_.push_back(std::move(found->second));
@@ -327,6 +328,7 @@ void Map::RestoreKeyFrame(std::shared_ptr<KeyFrame> keyframe, const WriteLock& l
   }
   RGBDS_CHECK(!known, "restoring keyframe {}: the map already has a keyframe with that id", id);
   if (keyframe->bad) {
+    keyframe->ReleaseMatchingData();  // maps saved before culled keyframes were released
     culled_keyframes_.push_back(std::move(keyframe));
   } else {
     database_.Add(keyframe.get());

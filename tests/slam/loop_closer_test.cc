@@ -184,10 +184,16 @@ TEST_F(LoopClosingEndToEnd, TheMapsDatabaseFollowsItsKeyFrames) {
     }
   }
   KeyFrame* culled = keyframes[keyframes.size() / 2];
+  const std::shared_ptr<const features::BagOfWords> culled_bow = culled->bow;
   map.SetBad(culled, lock);
   ASSERT_TRUE(culled->bad);
+  // Culled, it keeps no matching data (only its place in the spanning tree).
+  EXPECT_EQ(culled->bow, nullptr);
+  EXPECT_EQ(culled->size(), 0u);
+  EXPECT_TRUE(culled->map_points.empty());
+  EXPECT_NE(culled->parent, nullptr);
   EXPECT_EQ(map.database().size(), keyframes.size() - 1);
-  for (KeyFrame* candidate : map.database().RelocalisationCandidates(culled->bow->words)) {
+  for (KeyFrame* candidate : map.database().RelocalisationCandidates(culled_bow->words)) {
     EXPECT_NE(candidate, culled);
   }
   map.Clear(lock);

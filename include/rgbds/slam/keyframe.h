@@ -44,11 +44,16 @@ class KeyFrame {
   const std::size_t frame_index;
   const double timestamp;
   const std::shared_ptr<const FrameCalibration> calibration;
-  const std::shared_ptr<const FrameFeatures> features;
   const KeyFrameImages images;
-  const std::shared_ptr<const features::BagOfWords> bow;
 
   // Guarded by the map's mutex.
+  //
+  // The keypoints and their bag of words: set at construction and never changed, except that
+  // Map::SetBad releases them (features becomes empty, bow null, map_points empty), so that the
+  // culled keyframes a long run accumulates keep only their place in the spanning tree. Read
+  // them under a map lock, after checking `bad`, or through a copy of the pointer taken so.
+  std::shared_ptr<const FrameFeatures> features;
+  std::shared_ptr<const features::BagOfWords> bow;
   Pose T_cam_world = Pose::Identity();
   std::vector<std::shared_ptr<MapPoint>> map_points;  // per keypoint, null when none
   bool bad = false;
@@ -73,6 +78,9 @@ class KeyFrame {
   static constexpr int kCovisibilityMinWeight = 15;
 
   std::size_t size() const { return features->size(); }
+  // Releases the keypoints, bag of words and map point slots of a culled keyframe (the map does
+  // it, under its write lock).
+  void ReleaseMatchingData();
   Pose T_world_cam() const { return T_cam_world.inverse(); }
   Eigen::Vector3d CameraCentre() const { return T_cam_world.inverse().translation(); }
 

@@ -29,8 +29,11 @@ namespace rgbds::slam {
 // class has a mutex on map data, so there is no lock order to get wrong.
 //
 // Lifetime: keyframes stay allocated until the map is destroyed, also when culled (flagged bad),
-// so the raw KeyFrame pointers of observations and of the tracker's trajectory stay valid. Map
-// points are shared: a point erased from the map lives on while a frame still refers to it.
+// so the raw KeyFrame pointers of observations and of the tracker's trajectory stay valid. A
+// culled keyframe releases its keypoints, bag of words and map point slots and keeps its ids,
+// timestamp and pose link to its parent: a long run creates keyframes at a steady rate and culls
+// most of them, and each used to keep ~200 KB of matching data. Map points are shared: a point
+// erased from the map lives on while a frame still refers to it.
 class Map {
  public:
   using ReadLock = std::shared_lock<std::shared_mutex>;
@@ -72,7 +75,8 @@ class Map {
   void UpdateConnections(KeyFrame* keyframe, const WriteLock& lock);
   // Culls a keyframe: drops its observations and edges, removes it from the keyframe database
   // and reattaches its children to the spanning tree (each to its most covisible candidate
-  // parent). The first keyframe and keyframes with loop edges are never culled.
+  // parent), then releases its matching data (KeyFrame::ReleaseMatchingData). The first keyframe
+  // and keyframes with loop edges are never culled.
   void SetBad(KeyFrame* keyframe, const WriteLock& lock);
   // Removes every keyframe and point, flagging them bad and disconnected (the objects stay alive
   // while referenced elsewhere, so a thread still holding one adds nothing to the new map).

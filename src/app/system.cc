@@ -94,12 +94,13 @@ System::System(const SystemOptions& options, const PinholeCamera& camera,
   }
   if (gaussian != nullptr) {
     // A continued map: its Gaussian keyframes follow the corrections like new ones.
-    const slam::Map::ReadLock lock = map_->LockForReading();
+    slam::Map::WriteLock lock = map_->LockForWriting();
     const std::lock_guard<std::mutex> frames_lock(keyframe_frames_mutex_);
     for (const auto& keyframes : {map_->KeyFrames(), map_->CulledKeyFrames()}) {
-      for (const slam::KeyFrame* keyframe : keyframes) {
+      for (slam::KeyFrame* keyframe : keyframes) {
         const auto id = static_cast<std::uint32_t>(keyframe->id);
         if (!gaussian->HasKeyframe(id)) continue;
+        map_->FollowPose(keyframe, lock);
         gaussian_keyframes_.insert(keyframe->id);
         keyframe_frames_[id] = {keyframe->frame_index, /*of_continued_map=*/true};
       }
@@ -232,9 +233,11 @@ void System::OnMapped(slam::KeyFrame* keyframe) {
       bool bad = false;
       Pose T_world_cam;
       {
-        const slam::Map::ReadLock lock = map_->LockForReading();
+        slam::Map::WriteLock lock = map_->LockForWriting();
         bad = keyframe->bad;
         T_world_cam = map_->KeyFramePose(keyframe).inverse();
+        // Its Gaussians follow its pose, also once it is culled.
+        if (!bad) map_->FollowPose(keyframe, lock);
       }
       if (!bad) {
         const auto id = static_cast<std::uint32_t>(keyframe->id);

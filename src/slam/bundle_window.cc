@@ -10,11 +10,13 @@ namespace rgbds::slam {
 namespace {
 
 // Culled keyframes keep their pose relative to their parent: when a correction moved the good
-// ancestor one hangs from, it moved too (its Gaussians must follow).
+// ancestor one hangs from, it moved too (those whose pose is followed, Map::FollowPose, have
+// Gaussians that must follow).
 void AppendCulledFollowers(const Map& map, std::vector<KeyFramePoseUpdate>* updates) {
+  if (map.FollowedCulledKeyFrames().empty()) return;
   std::set<std::int64_t> moved;
   for (const KeyFramePoseUpdate& update : *updates) moved.insert(update.keyframe_id);
-  for (KeyFrame* culled : map.CulledKeyFrames()) {
+  for (KeyFrame* culled : map.FollowedCulledKeyFrames()) {
     const KeyFrame* ancestor = culled->parent;
     while (ancestor != nullptr && ancestor->bad) ancestor = ancestor->parent;
     if (ancestor == nullptr || moved.count(ancestor->id) == 0) continue;

@@ -35,7 +35,7 @@ std::vector<KeyFramePoseUpdate> ApplyBundleWindow(const BundleWindow& window, Ma
 // keeps its pose relative to its spanning-tree parent; the points in `solved_points` get their
 // new position, every other point keeps its position in its reference keyframe's camera; the
 // points' viewing directions turn with their reference keyframe. Returns the keyframes moved
-// (and the culled keyframes hanging from them).
+// (and the culled keyframes hanging from them whose pose is followed, Map::FollowPose).
 std::vector<KeyFramePoseUpdate> ApplyCorrectedPoses(
     const std::unordered_map<const KeyFrame*, Pose>& solved,
     const std::unordered_map<MapPoint*, Eigen::Vector3d>& solved_points, Map* map,

@@ -285,6 +285,7 @@ void Map::SetBad(KeyFrame* keyframe, const WriteLock& lock) {
   }
   keyframe->bad = true;
   keyframe->ReleaseMatchingData();
+  if (keyframe->pose_followed) followed_culled_.push_back(keyframe);
   auto found = keyframes_.find(keyframe->id);
   if (found != keyframes_.end()) {
     culled_keyframes_.push_back(std::move(found->second));
@@ -314,6 +315,8 @@ void Map::Clear(const WriteLock& lock) {
   }
   keyframes_.clear();
   database_.Clear();
+  // The abandoned map's culled keyframes hang from no keyframe of the new one.
+  followed_culled_.clear();
   first_keyframe_ = nullptr;
   ++version_;
 }
@@ -353,6 +356,13 @@ void Map::RestoreRootAndIds(KeyFrame* first_keyframe, std::int64_t next_keyframe
   if (next_keyframe_id > next_keyframe_id_) next_keyframe_id_ = next_keyframe_id;
   next_point_id_ = std::max(next_point_id_, next_point_id);
   ++version_;
+}
+
+void Map::FollowPose(KeyFrame* keyframe, const WriteLock& lock) {
+  CheckLock(lock);
+  if (keyframe->pose_followed) return;
+  keyframe->pose_followed = true;
+  if (keyframe->bad) followed_culled_.push_back(keyframe);
 }
 
 std::vector<KeyFrame*> Map::CulledKeyFrames() const {

@@ -8,6 +8,7 @@
 
 #include <Eigen/Geometry>
 
+#include "../../src/slam/bundle_window.h"
 #include "rgbds/core/error.h"
 #include "rgbds/features/feature_matching.h"
 #include "rgbds/slam/map.h"
@@ -373,6 +374,50 @@ TEST(Map, ACulledKeyFramesPoseFollowsLaterCorrectionsOfItsParents) {
           .isZero(1e-12));
   // A good keyframe's pose is its own.
   EXPECT_TRUE((map.KeyFramePose(kf[0]).matrix() - kf[0]->T_cam_world.matrix()).isZero(0.0));
+}
+
+// Culled keyframes release their matching data; a correction reports the pose of a culled one
+// only when its pose is followed (GaussianMapping anchors Gaussians to it), so that bundle
+// adjustments do not pass over every culled keyframe of a long run.
+TEST(Map, ACulledKeyFrameKeepsItsPoseLinkAndOnlyAFollowedOneIsReported) {
+  TreeMap tree;
+  BuildTree(&tree);
+  std::vector<KeyFrame*>& kf = tree.kf;
+  Map& map = tree.map;
+  const Map::WriteLock lock = map.LockForWriting();
+  ASSERT_EQ(kf[3]->size(), 200u);
+  map.FollowPose(kf[3], lock);
+  map.SetBad(kf[3], lock);
+  map.SetBad(kf[1], lock);
+  EXPECT_EQ(kf[3]->size(), 0u);
+  EXPECT_TRUE(kf[3]->map_points.empty());
+  EXPECT_EQ(kf[3]->bow, nullptr);
+  EXPECT_EQ(map.CulledKeyFrames(), (std::vector<KeyFrame*>{kf[1], kf[3]}));
+  EXPECT_EQ(map.FollowedCulledKeyFrames(), (std::vector<KeyFrame*>{kf[3]}));
+  map.FollowPose(kf[3], lock);  // once is enough
+  EXPECT_EQ(map.FollowedCulledKeyFrames(), (std::vector<KeyFrame*>{kf[3]}));
+
+  // Moving the root moves everything below it: kf2 (good) and the followed kf3 are reported,
+  // kf1 (culled, not followed) is not, and kf3's reported pose is the one its chain gives.
+  const Pose old_root = kf[0]->T_cam_world;
+  const Pose world_correction =
+      MakePose(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix(),
+               Eigen::Vector3d(0.3, 0.0, -0.1));
+  const std::vector<KeyFramePoseUpdate> updates =
+      ApplyCorrectedPoses({{kf[0], old_root * world_correction.inverse()}}, {}, &map, lock);
+  std::vector<std::int64_t> reported;
+  for (const KeyFramePoseUpdate& update : updates) {
+    reported.push_back(update.keyframe_id);
+    if (update.keyframe_id == kf[3]->id) {
+      EXPECT_TRUE(
+          (update.T_world_cam.matrix() - map.KeyFramePose(kf[3]).inverse().matrix()).isZero(1e-12));
+    }
+  }
+  EXPECT_EQ(reported, (std::vector<std::int64_t>{kf[0]->id, kf[2]->id, kf[3]->id}));
+
+  // A keyframe culled before it was followed (a loaded map's) is listed from then on.
+  map.FollowPose(kf[1], lock);
+  EXPECT_EQ(map.FollowedCulledKeyFrames(), (std::vector<KeyFrame*>{kf[3], kf[1]}));
 }
 
 TEST(Map, ChangesWithoutThisMapsWriteLockThrow) {

@@ -68,6 +68,8 @@ class KeyFrame {
   Pose T_cam_parent = Pose::Identity();
   // Keyframes it was joined to by a closed loop (kept in the essential graph; never culled).
   std::set<KeyFrame*, KeyFrameIdLess> loop_edges;
+  // Set by Map::FollowPose: its pose updates are reported also once it is culled.
+  bool pose_followed = false;
 
   // Scratch marks.
   std::int64_t track_reference_for_frame = -1;

@@ -118,6 +118,12 @@ class Map {
   KeyFrame* FirstKeyFrame() const { return first_keyframe_; }
   // Keyframes culled from this map (their poses follow their spanning-tree parents), by id.
   std::vector<KeyFrame*> CulledKeyFrames() const;
+  // Marks a keyframe whose pose a consumer follows (GaussianMapping anchors Gaussians to it):
+  // corrections keep reporting its pose after it is culled. Reporting every culled keyframe
+  // instead cost each bundle adjustment a pass over all of them, tens of thousands on a long run.
+  void FollowPose(KeyFrame* keyframe, const WriteLock& lock);
+  // The culled keyframes marked by FollowPose, in the order they were culled or marked.
+  const std::vector<KeyFrame*>& FollowedCulledKeyFrames() const { return followed_culled_; }
   // Place recognition over the good keyframes that have a bag of words.
   const KeyFrameDatabase& database() const { return database_; }
   // T_cam_world of a keyframe, following the spanning tree up from a culled one.
@@ -133,6 +139,7 @@ class Map {
   std::int64_t next_point_id_ = 0;
   std::map<std::int64_t, std::shared_ptr<KeyFrame>> keyframes_;  // good ones
   std::vector<std::shared_ptr<KeyFrame>> culled_keyframes_;      // kept alive for pointers
+  std::vector<KeyFrame*> followed_culled_;                       // culled, pose_followed
   std::map<std::int64_t, std::shared_ptr<MapPoint>> points_;
   KeyFrame* first_keyframe_ = nullptr;
   KeyFrameDatabase database_;

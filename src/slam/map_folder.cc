@@ -96,20 +96,6 @@ Json ManifestJson(const MapManifest& manifest) {
   return json;
 }
 
-// Reads a field of the manifest, naming the file and the key when it is missing or of the wrong
-// type.
-template <typename T>
-T Field(const Json& object, const char* key, const fs::path& path) {
-  const auto found = object.find(key);
-  RGBDS_CHECK(found != object.end(), "{}: no \"{}\" field", path.string(), key);
-  try {
-    return found->get<T>();
-  } catch (const Json::exception& error) {
-    ThrowError("{}: field \"{}\" is {}, of the wrong type ({})", path.string(), key, found->dump(),
-               error.what());
-  }
-}
-
 // An integer of type T: a JSON float (1e300), a value out of T's range or a negative count is an
 // error naming the field, never a conversion (nlohmann's get<int>() of 1e300 is undefined
 // behaviour, found by the map-database fuzzer).
@@ -135,9 +121,21 @@ T IntegerValue(const Json& value, const std::string& what, const fs::path& path)
   return value.get<T>();
 }
 
+// Reads a field of the manifest, naming the file and the key when it is missing or of the wrong
+// type (integers through IntegerValue).
 template <typename T>
-T IntegerField(const Json& object, const char* key, const fs::path& path) {
-  return IntegerValue<T>(Field<Json>(object, key, path), key, path);
+T Field(const Json& object, const char* key, const fs::path& path) {
+  const auto found = object.find(key);
+  RGBDS_CHECK(found != object.end(), "{}: no \"{}\" field", path.string(), key);
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    return IntegerValue<T>(*found, key, path);
+  }
+  try {
+    return found->get<T>();
+  } catch (const Json::exception& error) {
+    ThrowError("{}: field \"{}\" is {}, of the wrong type ({})", path.string(), key, found->dump(),
+               error.what());
+  }
 }
 
 std::uint64_t HexField(const Json& object, const char* key, const fs::path& path) {
@@ -160,7 +158,7 @@ MapManifest ParseManifest(const Json& json, const fs::path& path) {
   RGBDS_CHECK(format == MapManifest::kFormat, "{}: format is \"{}\", expected \"{}\"",
               path.string(), format, MapManifest::kFormat);
   MapManifest manifest;
-  manifest.version = IntegerField<int>(json, "version", path);
+  manifest.version = Field<int>(json, "version", path);
   RGBDS_CHECK(manifest.version >= 1, "{}: version {} does not exist", path.string(),
               manifest.version);
   RGBDS_CHECK(manifest.version <= MapManifest::kVersion,
@@ -175,7 +173,7 @@ MapManifest ParseManifest(const Json& json, const fs::path& path) {
     MapFileRecord record;
     record.name = Field<std::string>(file, "name", path);
     CheckFileName(record.name, path.parent_path());
-    record.size = IntegerField<std::uint64_t>(file, "size", path);
+    record.size = Field<std::uint64_t>(file, "size", path);
     record.fnv1a64 = HexField(file, "fnv1a64", path);
     manifest.files.push_back(record);
   }
@@ -192,14 +190,14 @@ MapManifest ParseManifest(const Json& json, const fs::path& path) {
         Field<double>(camera, "p1", path), Field<double>(camera, "p2", path),
         Field<double>(camera, "k3", path)};
     manifest.camera = PinholeCamera(
-        IntegerField<int>(camera, "width", path), IntegerField<int>(camera, "height", path),
+        Field<int>(camera, "width", path), Field<int>(camera, "height", path),
         Field<double>(camera, "fx", path), Field<double>(camera, "fy", path),
         Field<double>(camera, "cx", path), Field<double>(camera, "cy", path), distortion);
     manifest.camera->Check(path.string() + " camera");
   }
   const Json vocabulary = Field<Json>(json, "vocabulary", path);
   manifest.vocabulary_fingerprint = HexField(vocabulary, "fingerprint", path);
-  manifest.vocabulary_words = IntegerField<std::uint64_t>(vocabulary, "words", path);
+  manifest.vocabulary_words = Field<std::uint64_t>(vocabulary, "words", path);
   return manifest;
 }
 

@@ -1,7 +1,11 @@
 #include "rgbds/core/atomic_file.h"
 
+#include <cstdint>
 #include <fstream>
+#include <string>
 #include <system_error>
+
+#include <fmt/format.h>
 
 #include "rgbds/core/error.h"
 
@@ -26,6 +30,16 @@ void WriteFileAtomically(const std::filesystem::path& path,
     std::filesystem::remove(temporary, ignored);
     throw;
   }
+}
+
+std::string DiskFullNote(const std::filesystem::path& path) {
+  std::filesystem::path folder = path.parent_path();
+  if (folder.empty()) folder = ".";
+  std::error_code error;
+  const std::filesystem::space_info space = std::filesystem::space(folder, error);
+  constexpr std::uintmax_t kLow = 1u << 20;
+  if (error || space.available >= kLow) return {};
+  return fmt::format("; disk full ({} KiB free on its file system)", space.available / 1024);
 }
 
 }  // namespace rgbds

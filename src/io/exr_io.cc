@@ -5,6 +5,7 @@
 
 #include <OpenImageIO/imageio.h>
 
+#include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
 #include "rgbds/io/image_io.h"
 
@@ -23,12 +24,13 @@ void WriteFloatExr(const std::filesystem::path& path, const cv::Mat& image) {
   RGBDS_CHECK(output != nullptr, "{}: cannot write EXR ({})", file, OIIO::geterror());
   OIIO::ImageSpec spec(packed.cols, packed.rows, packed.channels(), OIIO::TypeDesc::FLOAT);
   spec.attribute("compression", "zip");
-  RGBDS_CHECK(output->open(file, spec), "{}: cannot write EXR ({})", file, output->geterror());
+  RGBDS_CHECK(output->open(file, spec), "{}: cannot write EXR ({}){}", file, output->geterror(),
+              DiskFullNote(path));
   const bool written = output->write_image(OIIO::TypeDesc::FLOAT, packed.ptr<float>());
   const std::string write_error = written ? std::string() : output->geterror();
   const bool closed = output->close();
-  RGBDS_CHECK(written && closed, "{}: EXR write failed ({})", file,
-              written ? output->geterror() : write_error);
+  RGBDS_CHECK(written && closed, "{}: EXR write failed ({}){}", file,
+              written ? output->geterror() : write_error, DiskFullNote(path));
 }
 
 cv::Mat ReadFloatExr(const std::filesystem::path& path) {

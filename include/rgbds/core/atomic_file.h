@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <functional>
 #include <ostream>
+#include <string>
 
 namespace rgbds {
 
@@ -13,5 +14,10 @@ namespace rgbds {
 // removed on every failure, including an exception thrown by `write`.
 void WriteFileAtomically(const std::filesystem::path& path,
                          const std::function<void(std::ostream&)>& write);
+
+// For the message of a failed write of `path`: "; disk full (N KiB free on its file system)" when
+// less than 1 MiB is left there, else empty. Libraries such as OpenEXR report a full disk only as
+// "failed to write", without the cause.
+std::string DiskFullNote(const std::filesystem::path& path);
 
 }  // namespace rgbds

@@ -381,6 +381,13 @@ Settings ParseSettings(const std::string& yaml_text, const std::string& source_n
   if (!root.IsMap()) {
     ThrowError("{}: expected a map of 'Key.name: value' lines at the top level", source_name);
   }
+  // YAML allows a list or a map as a key ("? [a, b]: 1"); a settings key is always one word.
+  for (const auto& entry : root) {
+    if (!entry.first.IsScalar()) {
+      ThrowError("{}:{}: a key is a list or map, expected a single 'Key.name'", source_name,
+                 entry.first.Mark().line + 1);
+    }
+  }
 
   Settings settings;
   settings.source = source_name;

@@ -160,6 +160,17 @@ TEST(Settings, UnknownKeyIsAWarning) {
   EXPECT_NE(settings.warnings[0].find("typo.yaml"), std::string::npos);
 }
 
+TEST(Settings, AKeyThatIsAListOrMapIsAnError) {
+  // Found by the settings fuzzer: a complex key reached yaml-cpp's as<std::string>(), which threw
+  // its own exception type past the parser.
+  for (const char* text :
+       {"File.version: \"1.0\"\n? [a, b]\n: 1\n", "%YAML:1.0\n? WrittenLayout: rgb/rgb_N.png\n"}) {
+    const std::string error = ErrorOf(text);
+    EXPECT_NE(error.find("bad.yaml:"), std::string::npos) << text;
+    EXPECT_NE(error.find("a key is a list or map"), std::string::npos) << error;
+  }
+}
+
 TEST(Settings, DatasetOnlyFileHasNoCamera) {
   const Settings settings = ParseSettings("Dataset.layout: \"7scenes\"\n", "d.yaml");
   EXPECT_FALSE(settings.has_camera);

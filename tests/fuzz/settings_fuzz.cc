@@ -6,7 +6,14 @@
 #include <string>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/logging.h"
 #include "rgbds/core/settings.h"
+
+// Unknown keys are warnings: printing one per mutated key slowed the run several-fold.
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  rgbds::SetLogLevel(rgbds::LogLevel::kOff);
+  return 0;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

@@ -188,6 +188,7 @@ make_settings_missing_key() { copy_synth "$1" && settings_with "$1" Camera1.fy "
 make_settings_wrong_type() { copy_synth "$1" && settings_with "$1" Camera.width 64.0; }
 make_settings_negative_focal() { copy_synth "$1" && settings_with "$1" Camera1.fx -32.0; }
 make_settings_zero_depth_factor() { copy_synth "$1" && settings_with "$1" RGBD.DepthMapFactor 0.0; }
+make_settings_key_is_a_list() { copy_synth "$1" && printf '? [Camera1.fx, Camera1.fy]\n: 32.0\n' >>"$1/settings.yaml"; }
 make_settings_unknown_key() { copy_synth "$1" && settings_with "$1" Gaussian.iterationPerKeyframe 5; }
 make_ply_missing_properties() {
   cp "$synth/settings.yaml" "$synth/groundtruth.txt" "$1/"
@@ -434,6 +435,9 @@ row settings_negative_focal           "settings Camera1.fx: -32.0" \
 row settings_zero_depth_factor        "settings RGBD.DepthMapFactor: 0.0" \
   "$MAP" \
   "error settings.yaml: key 'RGBD.DepthMapFactor' is 0, expected a positive"
+row settings_key_is_a_list            "settings with a YAML list as a key (? [Camera1.fx, Camera1.fy])" \
+  "$MAP" \
+  "error settings.yaml:[0-9]*: a key is a list or map, expected a single 'Key.name'"
 row settings_unknown_key              "settings with a misspelt Gaussian.iterationPerKeyframe (recovery: a warning)" \
   "info $S $D" \
   "recovers"

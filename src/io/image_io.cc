@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
 
 namespace rgbds {
@@ -150,16 +151,26 @@ cv::Mat ReadLabelImage(const std::filesystem::path& path) {
 
 namespace {
 
-// cv::imwrite reports failure by a false return or an exception, depending on the codec.
+// Encodes in memory, then writes through a temporary file and a rename (WriteFileAtomically): a
+// failed write (a full disk) leaves an earlier file of that name whole, and libpng never writes
+// the file itself (it printed "libpng error: Write Error" to stderr beside our error line).
+// cv::imencode reports failure by a false return or an exception, depending on the codec.
 void WriteImageFile(const std::filesystem::path& path, const cv::Mat& image, const char* what) {
-  bool written = false;
+  const std::string extension = path.extension().string();
+  std::vector<std::uint8_t> encoded;
+  bool ok = false;
+  std::string detail;
   try {
-    written = cv::imwrite(path.string(), image);
+    ok = !extension.empty() && cv::imencode(extension, image, encoded);
   } catch (const cv::Exception& exception) {
-    ThrowError("cannot write {} {} ({})", what, path.string(), exception.what());
+    detail = " (OpenCV: " + exception.err + ")";
   }
-  RGBDS_CHECK(written, "cannot write {} {} (expected a writable folder with free space)", what,
-              path.string());
+  RGBDS_CHECK(ok, "cannot write {} {}: cannot encode as '{}'{}, expected .png, .jpg or .tiff", what,
+              path.string(), extension, detail);
+  WriteFileAtomically(path, [&](std::ostream& out) {
+    out.write(reinterpret_cast<const char*>(encoded.data()),
+              static_cast<std::streamsize>(encoded.size()));
+  });
 }
 
 }  // namespace

@@ -266,6 +266,8 @@ void Tracker::StartNewMap() {
   reference_keyframe_ = nullptr;
   last_keyframe_ = nullptr;
   velocity_.reset();
+  velocity_at_loss_.reset();  // a dropout is never bridged into the new map
+  frames_lost_ = 0;
   last_ = Frame();
   local_keyframes_.clear();
   local_points_.clear();

@@ -1,5 +1,7 @@
 #include "rgbds/io/image_io.h"
 
+#include <filesystem>
+
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
@@ -130,6 +132,25 @@ TEST(ImageIo, WritersRoundTrip) {
   EXPECT_EQ(labels_read.at<std::uint16_t>(0, 1), 7);
   EXPECT_EQ(labels_read.at<std::uint16_t>(0, 2), 1234);
   EXPECT_RGBDS_ERROR(WriteLabelImage(dir / "bad.png", rgb), "expected 8- or 16-bit");
+}
+
+TEST(ImageIo, AFailedWriteLeavesTheEarlierFileWhole) {
+  TempDir dir;
+  const cv::Mat earlier(3, 4, CV_8UC3, cv::Scalar(10, 20, 30));
+  WriteRgbImage(dir / "rgb.png", earlier);
+  // A folder where the temporary file would go: the write fails after encoding.
+  std::filesystem::create_directory(dir / "rgb.png.tmp");
+  const cv::Mat later(3, 4, CV_8UC3, cv::Scalar(1, 2, 3));
+  EXPECT_RGBDS_ERROR(WriteRgbImage(dir / "rgb.png", later), "rgb.png");
+  EXPECT_EQ(ReadRgbImage(dir / "rgb.png").at<cv::Vec3b>(2, 3), cv::Vec3b(10, 20, 30));
+  std::filesystem::remove(dir / "rgb.png.tmp");
+  // An extension OpenCV cannot encode is refused before anything is written.
+  EXPECT_RGBDS_ERROR(WriteRgbImage(dir / "rgb.xyz", later), "cannot encode as '.xyz'");
+  EXPECT_FALSE(std::filesystem::exists(dir / "rgb.xyz"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "rgb.xyz.tmp"));
+  WriteRgbImage(dir / "rgb.png", later);
+  EXPECT_EQ(ReadRgbImage(dir / "rgb.png").at<cv::Vec3b>(2, 3), cv::Vec3b(1, 2, 3));
+  EXPECT_FALSE(std::filesystem::exists(dir / "rgb.png.tmp"));
 }
 
 }  // namespace

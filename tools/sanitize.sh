@@ -3,8 +3,8 @@
 # libFuzzer targets, from one clang build in ${RGBDS_ASAN_BUILD_DIR:-build-asan}: every library is
 # compiled with ASan, UBSan (no recovery: the first report fails) and LeakSanitizer at exit, the
 # parsers also with libFuzzer's coverage instrumentation, so the tests and the fuzzers share it.
-# Not yet called by tools/test.sh (CI): the suite is not clean under it yet (README "Failure
-# behaviour" lists what it found).
+# tools/test.sh (CI) calls it after the plain suite (RGBDS_SKIP_ASAN=1 skips it there); README
+# "Failure behaviour" lists what it found.
 #
 #   bash tools/sanitize.sh            build, ctest (all but the browser tests), then each fuzzer
 #   RGBDS_FUZZ_SECONDS=600 bash tools/sanitize.sh    longer fuzzing (default 60 s per target)

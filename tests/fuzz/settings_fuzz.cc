@@ -9,7 +9,7 @@
 #include "rgbds/core/logging.h"
 #include "rgbds/core/settings.h"
 
-// Unknown keys are warnings: printing one per mutated key slowed the run several-fold.
+// Unknown keys are warnings: without this, one log line per mutated key floods the run's output.
 extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
   rgbds::SetLogLevel(rgbds::LogLevel::kOff);
   return 0;

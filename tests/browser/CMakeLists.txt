@@ -21,6 +21,9 @@ target_link_libraries(rgbds_headless_chromium
   PUBLIC nlohmann_json::nlohmann_json opencv_core
   PRIVATE opencv_imgcodecs)
 rgbds_target_defaults(rgbds_headless_chromium)
+# One source: a unity build gains nothing, and GCC warns (-Wsubobject-linkage) when Impl's fields
+# of anonymous-namespace types are compiled outside their own main file.
+set_target_properties(rgbds_headless_chromium PROPERTIES UNITY_BUILD OFF)
 
 add_executable(rgbds_headless_chromium_test headless_chromium_test.cc)
 target_link_libraries(rgbds_headless_chromium_test

@@ -6,6 +6,7 @@
 
 #include <cctype>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gmock/gmock.h>
@@ -309,6 +311,13 @@ TEST_F(HeadlessChromiumTest, TheBrowsersProcessGroupIsGoneAfterwards) {
     HeadlessChromium chromium(options_);
     pid = chromium.browser_pid();
     chromium.Navigate(DataUrl("<p>a renderer</p>"));
+  }
+  // The destructor SIGKILLs the group and reaps the browser; its children die when the kernel
+  // next schedules them, which on a loaded machine can be a moment later (CI once saw two still
+  // running right after). Without the kill they would live on, so a bounded wait still fails.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (!LiveProcessesInGroup(pid).empty() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   EXPECT_THAT(LiveProcessesInGroup(pid), IsEmpty());
 }

@@ -1,10 +1,21 @@
 // One full mapping iteration of GaussianMapper (render, tightly coupled loss, backward, Adam,
-// densification statistics) on a keyframe of the synthetic sequence, per pyramid level, with the
-// map seeded by the mapper itself at stride 2 (76,800 Gaussians at 640x480, the scale of the
-// mapping issue's speed target: <= 0.17 s per iteration with 75k Gaussians).
+// densification statistics), per pyramid level:
+//
+// * BM_MapperIteration: a keyframe of the synthetic sequence, with the map seeded by the mapper
+//   itself at stride 2 (76,800 Gaussians at 640x480, all in view).
+// * BM_RoomIteration: a room-sized map (every keyframe of a 24-frame loop of the synthetic
+//   sequence seeded at stride 2, the demo's seeding), trained on its first keyframe, next to the
+//   same iteration on a model that holds only the Gaussians visible from that keyframe (the ideal
+//   a per-view iteration can reach). Both are timed in turn in every benchmark iteration; the
+//   counters give the visible and total Gaussian counts, the ms of each and their ratio.
 //
 //   build/bench/rgbds_mapper_benchmark --benchmark_repetitions=3
 
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -12,6 +23,8 @@
 #include <benchmark/benchmark.h>
 
 #include "rgbds/gaussian/gaussian_mapper.h"
+#include "rgbds/io/dataset.h"
+#include "rgbds/synth/synthetic_sequence.h"
 #include "synthetic_frame.h"
 
 namespace rgbds {
@@ -53,6 +66,118 @@ BENCHMARK(BM_MapperIteration)
     ->Args({2, 2, 0})
     ->Args({2, 0, 1})
     ->Args({1, 0, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The room map and its visible-only twin, built once per thread count.
+struct RoomMaps {
+  std::unique_ptr<GaussianMapper> full;
+  std::unique_ptr<GaussianMapper> visible_only;
+  std::size_t total = 0, visible = 0;
+};
+
+ImagePyramidInput ImagesOf(const FrameData& frame) {
+  return ImagePyramidInput{frame.rgb, frame.depth, frame.semantic_rgb, frame.semantic_ids};
+}
+
+RoomMaps& Room(int threads) {
+  static std::map<int, RoomMaps> rooms;
+  RoomMaps& room = rooms[threads];
+  if (room.full) return room;
+  const std::filesystem::path folder =
+      std::filesystem::temp_directory_path() /
+      ("rgbds_room_benchmark_" + std::to_string(static_cast<long>(::getpid())));
+  SyntheticOptions synth;
+  synth.frames = 24;  // one loop around the room, 15 degrees apart
+  GenerateSyntheticSequence(folder, synth);
+  const auto dataset = OpenDataset(folder);
+  GaussianMapperOptions options;
+  options.seeding.stride = 2;    // the demo's Gaussian.seedStride
+  options.densify.interval = 0;  // a fixed Gaussian count
+  options.threads = threads;
+  room.full = std::make_unique<GaussianMapper>(dataset->camera(), options);
+  FrameData first;
+  for (std::size_t k = 0; k < dataset->size(); ++k) {
+    const FrameData frame = dataset->Load(k);
+    room.full->AddKeyframe(static_cast<std::uint32_t>(k), *frame.T_world_cam, ImagesOf(frame));
+    if (k == 0) first = frame;
+  }
+  std::filesystem::remove_all(folder);
+
+  // The Gaussians the rasterizer keeps for keyframe 0's view (in front, opaque enough, on
+  // screen), as a model of their own.
+  const GaussianModel& model = room.full->model();
+  RasterizerOptions raster;
+  raster.threads = threads;
+  auto rasterizer = MakeCpuRasterizer(raster);
+  RenderOutput render;
+  rasterizer->Forward(model, RenderView{dataset->camera(), first.T_world_cam->inverse()}, &render);
+  GaussianGradients gradients;
+  gradients.ResetFor(model);
+  RenderOutputGradients output_gradients;
+  output_gradients.alpha = render.alpha;  // d(alpha) = 1: every visible Gaussian gets a gradient
+  for (float& value : output_gradients.alpha.data) value = 1.0f;
+  rasterizer->Backward(model, RenderView{dataset->camera(), first.T_world_cam->inverse()}, render,
+                       output_gradients, &gradients);
+  const std::size_t rest = 3 * static_cast<std::size_t>(model.sh_coefficients() - 1);
+  GaussianModel visible(model.sh_degree(), model.size());
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    if (gradients.opacity_logit[i] == 0.0f) continue;
+    const std::size_t j = visible.Append(1);
+    visible.position_x[j] = model.position_x[i];
+    visible.position_y[j] = model.position_y[i];
+    visible.position_z[j] = model.position_z[i];
+    visible.log_radius[j] = model.log_radius[i];
+    visible.opacity_logit[j] = model.opacity_logit[i];
+    for (int c = 0; c < 3; ++c) {
+      visible.sh_dc[3 * j + c] = model.sh_dc[3 * i + c];
+      visible.semantic[3 * j + c] = model.semantic[3 * i + c];
+    }
+    for (std::size_t k = 0; k < rest; ++k)
+      visible.sh_rest[rest * j + k] = model.sh_rest[rest * i + k];
+    visible.anchor_keyframe[j] = model.anchor_keyframe[i];
+  }
+  room.total = model.size();
+  room.visible = visible.size();
+  room.visible_only = std::make_unique<GaussianMapper>(dataset->camera(), options);
+  room.visible_only->RestoreKeyframe(room.full->KeyframeStates().front(), ImagesOf(first));
+  room.visible_only->RestoreModel(visible);
+  std::fprintf(stderr, "room map: %zu Gaussians over %zu keyframes, %zu visible from keyframe 0\n",
+               room.total, dataset->size(), room.visible);
+  return room;
+}
+
+double Milliseconds(std::chrono::steady_clock::duration duration) {
+  return std::chrono::duration<double, std::milli>(duration).count();
+}
+
+// Args: {pyramid level, threads (0 = all)}.
+void BM_RoomIteration(benchmark::State& state) {
+  RoomMaps& room = Room(static_cast<int>(state.range(1)));
+  const int level = static_cast<int>(state.range(0));
+  double full_ms = 0.0, visible_ms = 0.0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(room.full->StepOn(0, level).total);
+    const auto middle = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(room.visible_only->StepOn(0, level).total);
+    const auto end = std::chrono::steady_clock::now();
+    full_ms += Milliseconds(middle - start);
+    visible_ms += Milliseconds(end - middle);
+  }
+  const double iterations = static_cast<double>(state.iterations());
+  state.counters["total"] = static_cast<double>(room.total);
+  state.counters["visible"] = static_cast<double>(room.visible);
+  state.counters["full_ms"] = full_ms / iterations;
+  state.counters["visible_only_ms"] = visible_ms / iterations;
+  state.counters["ratio"] = full_ms / visible_ms;
+  state.counters["width"] = room.full->camera().PyramidLevel(level).width();
+}
+BENCHMARK(BM_RoomIteration)
+    ->ArgNames({"level", "threads"})
+    ->Args({0, 0})
+    ->Args({1, 0})
+    ->Args({2, 0})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

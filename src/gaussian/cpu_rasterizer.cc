@@ -94,8 +94,9 @@ CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(option
 // Depth keys of all N Gaussians (culled ones last), radix-sorted with their indices: stable, so
 // equal depths keep index order. A conservative 3-sigma on-screen test culls most off-screen
 // Gaussians here; the exact extent is applied when the records are built.
-void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& view) {
-  const std::size_t n = model.size();
+void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& view,
+                                const std::uint32_t* rows, std::size_t row_count) {
+  const std::size_t n = row_count;
   if (scratch_.size() < 4 * n) scratch_.resize(4 * n);
   std::uint32_t* const keys_in = scratch_.data();  // [N]
   std::uint32_t* const values_in = keys_in + n;    // [N]
@@ -108,6 +109,7 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
   const int threads = threads_;
   std::uint32_t* counts = histogram_.data();  // [threads, buckets]
   std::size_t visible = 0;
+  chunk_visible_.assign(static_cast<std::size_t>(threads) + 1, 0);
 
   // One parallel region: keys of chunk c, then three LSD passes, each a per-chunk histogram, an
   // exclusive prefix over (bucket, chunk) and a stable scatter of each chunk in order. Chunk c of
@@ -125,7 +127,9 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
                   *values_out = values_tmp;
     std::uint32_t* count = counts + static_cast<std::size_t>(chunk) * kRadixBuckets;
     std::fill(count, count + kRadixBuckets, 0u);
-    for (std::size_t i = begin; i < end; ++i) {
+    std::size_t chunk_visible = 0;
+    for (std::size_t k = begin; k < end; ++k) {
+      const std::size_t i = rows != nullptr ? rows[k] : k;
       double p[3];
       ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
       std::uint32_t key = kCulledKey;
@@ -139,12 +143,26 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
         if (u + ex >= 0.0 && u - ex <= width - 1.0 && v + ey >= 0.0 && v - ey <= height - 1.0) {
           const float z = static_cast<float>(p[2]);
           std::memcpy(&key, &z, sizeof(key));  // positive floats order like their bits
-          ++visible;
+          ++chunk_visible;
         }
       }
-      keys[i] = key;
-      values[i] = static_cast<std::uint32_t>(i);
+      keys[k] = key;
+      values[k] = static_cast<std::uint32_t>(i);
       ++count[key & (kRadixBuckets - 1)];
+    }
+    visible += chunk_visible;
+    // The visible rows in ascending order (Backward() lists them as the rows it writes): chunk c
+    // after the chunks before it, before the radix passes overwrite the keys.
+    chunk_visible_[static_cast<std::size_t>(chunk) + 1] = chunk_visible;
+#pragma omp barrier
+#pragma omp single
+    {
+      for (int c = 0; c < threads; ++c) chunk_visible_[c + 1] += chunk_visible_[c];
+      visible_rows_.resize(chunk_visible_[static_cast<std::size_t>(threads)]);
+    }  // implicit barrier
+    std::uint32_t* out = visible_rows_.data() + chunk_visible_[static_cast<std::size_t>(chunk)];
+    for (std::size_t k = begin; k < end; ++k) {
+      if (keys[k] != kCulledKey) *out++ = values[k];
     }
     for (int pass = 0; pass < 3; ++pass) {
       const int shift = pass * kRadixBits;
@@ -312,6 +330,21 @@ void CpuRasterizer::BinTiles() {
 
 void CpuRasterizer::Forward(const GaussianModel& model, const RenderView& view,
                             RenderOutput* output) {
+  Run(model, view, nullptr, model.size(), output);
+}
+
+void CpuRasterizer::ForwardCandidates(const GaussianModel& model, const RenderView& view,
+                                      const std::vector<std::uint32_t>& candidates,
+                                      RenderOutput* output) {
+  RGBDS_CHECK(candidates.empty() || candidates.back() < model.size(),
+              "Rasterizer::ForwardCandidates: candidate row {} is outside the model of {} "
+              "Gaussians",
+              candidates.empty() ? 0u : candidates.back(), model.size());
+  Run(model, view, candidates.data(), candidates.size(), output);
+}
+
+void CpuRasterizer::Run(const GaussianModel& model, const RenderView& view,
+                        const std::uint32_t* rows, std::size_t count, RenderOutput* output) {
   RGBDS_CHECK(output != nullptr, "Rasterizer::Forward: output is null");
   view.camera.Check("rasterizer view");
   CheckModel(model);
@@ -323,7 +356,7 @@ void CpuRasterizer::Forward(const GaussianModel& model, const RenderView& view,
   grid_.tiles_x = (width + options_.tile_size - 1) / options_.tile_size;
   grid_.tiles_y = (height + options_.tile_size - 1) / options_.tile_size;
 
-  SortByDepth(model, view);
+  SortByDepth(model, view, rows, count);
   ProjectVisible(model, view);
   BinTiles();
 
@@ -549,6 +582,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
           static_cast<float>(d[raster::kSlotLogOpacity] * (1.0 - opacity));
     }
   }
+  gradients->AddRows(visible_rows_);
   stats_.backward_pixel_evaluations = evaluations;
   UpdateMemoryStats();
 }
@@ -557,7 +591,8 @@ void CpuRasterizer::UpdateMemoryStats() {
   stats_.forward_working_bytes = projected_.capacity() * sizeof(ProjectedGaussian) +
                                  scratch_.capacity() * sizeof(std::uint32_t) +
                                  tile_begin_.capacity() * sizeof(std::uint32_t) +
-                                 chunk_cursor_.capacity() * sizeof(std::uint32_t);
+                                 chunk_cursor_.capacity() * sizeof(std::uint32_t) +
+                                 visible_rows_.capacity() * sizeof(std::uint32_t);
   stats_.backward_working_bytes =
       slot_base_.capacity() * sizeof(std::int32_t) + slots_.capacity() * sizeof(float);
   stats_.per_pixel_working_bytes = final_transmittance_.capacity() * sizeof(float) +

@@ -19,7 +19,8 @@
 //   clamped at >= 0 (zero gradient where clamped).
 // Gradients are exact for this rule (zero through alpha where the 0.99 clamp is active).
 //
-// Work layout: Gaussians are depth-sorted once (radix sort of z), stored in that order as 40-byte
+// Work layout: the Gaussians (all, or the candidate rows ForwardCandidates() is given) are
+// depth-sorted once (radix sort of z), stored in that order as 44-byte
 // records, and binned into per-tile lists in that order (so the lists are sorted). The forward pass
 // runs OpenMP over tiles (dynamic schedule); the backward pass over bands of tile rows (dynamic),
 // accumulating screen-space gradients into one slot per (Gaussian, band) it touches, then merges
@@ -38,13 +39,20 @@ class CpuRasterizer final : public Rasterizer {
   explicit CpuRasterizer(const RasterizerOptions& options);
 
   void Forward(const GaussianModel& model, const RenderView& view, RenderOutput* output) override;
+  void ForwardCandidates(const GaussianModel& model, const RenderView& view,
+                         const std::vector<std::uint32_t>& candidates,
+                         RenderOutput* output) override;
   void Backward(const GaussianModel& model, const RenderView& view, const RenderOutput& output,
                 const RenderOutputGradients& output_gradients,
                 GaussianGradients* gradients) override;
   RasterizerStats stats() const override { return stats_; }
 
  private:
-  void SortByDepth(const GaussianModel& model, const RenderView& view);
+  // `rows` [count] ascending, or null for every row of the model.
+  void Run(const GaussianModel& model, const RenderView& view, const std::uint32_t* rows,
+           std::size_t count, RenderOutput* output);
+  void SortByDepth(const GaussianModel& model, const RenderView& view, const std::uint32_t* rows,
+                   std::size_t row_count);
   void ProjectVisible(const GaussianModel& model, const RenderView& view);
   void BinTiles();
   void UpdateMemoryStats();
@@ -62,6 +70,8 @@ class CpuRasterizer final : public Rasterizer {
   std::vector<std::uint32_t> tile_begin_;          // [tiles + 1]
   std::vector<std::uint32_t> chunk_cursor_;        // [threads, tiles] binning counts, then cursors
   std::vector<std::uint32_t> histogram_;           // [threads, 2048] radix histograms
+  std::vector<std::uint32_t> visible_rows_;        // [M] model rows of the records, ascending
+  std::vector<std::size_t> chunk_visible_;         // [threads + 1] offsets into visible_rows_
   std::vector<float> final_transmittance_;         // [H, W]
   std::vector<std::uint32_t> last_end_;            // [H, W]
   std::vector<raster::TileWorkspace> workspaces_;  // [threads]

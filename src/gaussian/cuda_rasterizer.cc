@@ -60,6 +60,7 @@ class CudaRasterizer final : public Rasterizer {
     state_.Backward(model_.view(), MakeRasterView(view, options_), planes,
                     gradient_buffers_.view());
     gradient_buffers_.AddTo(gradients);
+    gradients->all_rows = true;  // the kernels run over the whole model
     stats_.backward_working_bytes = state_.working_bytes();
   }
 

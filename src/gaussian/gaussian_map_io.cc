@@ -12,7 +12,7 @@ namespace rgbds {
 namespace {
 
 constexpr BinaryFileKind kGaussianMapKind{
-    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 1};
+    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 2};
 
 static_assert(sizeof(long long) == sizeof(std::int64_t), "iterations are saved as int64");
 
@@ -145,6 +145,16 @@ void ReadRest(BinaryFileReader* in, GaussianMapData* data) {
       state.first_moment[s] = ReadRows<float>(in, strides[s] * n, "first moment");
       state.second_moment[s] = ReadRows<float>(in, strides[s] * n, "second moment");
     }
+    // Version 1 stepped every row every iteration: its moments are all current.
+    if (in->version() >= 2) {
+      state.moment_step = ReadRows<long long>(in, n, "moment step");
+      for (const long long step : state.moment_step) {
+        if (step < 0 || step > state.optimizer_step) {
+          in->Fail("a moment step is {}, expected 0 to the optimiser step {}", step,
+                   state.optimizer_step);
+        }
+      }
+    }
     data->info.iterations = state.iterations;
     data->info.has_training_state = true;
     data->training = std::move(state);
@@ -189,6 +199,7 @@ GaussianMapInfo WriteGaussianMap(const GaussianMapper& mapper, std::ostream& out
     writer.Array(state.first_moment[s]);
     writer.Array(state.second_moment[s]);
   }
+  writer.Array(state.moment_step);
   writer.Finish();
 
   GaussianMapInfo info;

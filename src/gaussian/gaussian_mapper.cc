@@ -9,12 +9,18 @@
 #include <sstream>
 #include <utility>
 
+#include <omp.h>
+
+#include "gaussian_mapper_internal.h"
 #include "resident_trainer.h"
 #include "rgbds/core/error.h"
 #include "rgbds/core/logging.h"
 #include "rgbds/gaussian/gaussian_ply.h"
 
 namespace rgbds {
+
+using mapper_internal::CheckKeyframePose;
+using mapper_internal::Logit;
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -23,37 +29,7 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-float Logit(float p) { return std::log(p / (1.0f - p)); }
-
 bool IsFinitePose(const Pose& pose) { return pose.matrix().allFinite(); }
-
-// Keyframe poses must be rigid to 1e-3 (they come from the SLAM back-end, whose poses are
-// re-normalised after every optimisation); the error names the keyframe and how far off it is.
-void CheckKeyframePose(const Pose& T_world_cam, const char* which, std::uint32_t id) {
-  const double error = RigidTransformError(T_world_cam.matrix());
-  RGBDS_CHECK(
-      error <= 1e-3,
-      "Gaussian mapper: {} of keyframe {} is not a finite rigid transform (deviation {:.3g}, "
-      "expected <= 1e-3; translation {:.6g} {:.6g} {:.6g})",
-      which, id, error, T_world_cam.translation().x(), T_world_cam.translation().y(),
-      T_world_cam.translation().z());
-}
-
-// Copies row `from` of every per-Gaussian array of `model` to row `to`.
-void CopyGaussian(GaussianModel& model, std::size_t from, std::size_t to) {
-  model.position_x[to] = model.position_x[from];
-  model.position_y[to] = model.position_y[from];
-  model.position_z[to] = model.position_z[from];
-  model.log_radius[to] = model.log_radius[from];
-  model.opacity_logit[to] = model.opacity_logit[from];
-  for (int c = 0; c < 3; ++c) {
-    model.sh_dc[3 * to + c] = model.sh_dc[3 * from + c];
-    model.semantic[3 * to + c] = model.semantic[3 * from + c];
-  }
-  const std::size_t rest = 3 * static_cast<std::size_t>(model.sh_coefficients() - 1);
-  std::copy_n(model.sh_rest.begin() + from * rest, rest, model.sh_rest.begin() + to * rest);
-  model.anchor_keyframe[to] = model.anchor_keyframe[from];
-}
 
 std::size_t PyramidBytes(const ImagePyramid& pyramid) {
   std::size_t bytes = 0;
@@ -134,6 +110,7 @@ void GaussianMapperOptions::Check() const {
   RGBDS_CHECK(sh_degree >= 0 && sh_degree <= 3, "mapper: sh_degree is {}, expected 0 to 3",
               sh_degree);
   RGBDS_CHECK(threads >= 0, "mapper: threads is {}, expected >= 0 (0 = all)", threads);
+  RGBDS_CHECK(cull_chunk_rows >= 1, "mapper: cull_chunk_rows is 0, expected at least 1");
   RGBDS_CHECK(keyframe_image_cache_bytes >= 1,
               "mapper: keyframe_image_cache_bytes is {}, expected at least 1 byte",
               keyframe_image_cache_bytes);
@@ -166,7 +143,8 @@ GaussianMapper::GaussianMapper(const PinholeCamera& camera, const GaussianMapper
       // removes their parents; the mapper itself keeps the size within the budget.
       model_(options_.sh_degree, 2 * options_.densify.max_gaussians),
       optimizer_(options_.adam, model_),
-      random_(options_.seed) {
+      random_(options_.seed),
+      culler_(options_.cull_chunk_rows, options_.threads) {
   camera_.Check("Gaussian mapper camera");
   if (ResolveComputeDevice(options_.device) == ComputeDevice::kCuda) {
     trainer_ = MakeCudaTrainer(options_);
@@ -240,20 +218,29 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
   std::vector<Candidate> candidates;
   candidates.reserve(static_cast<std::size_t>(width / stride + 1) * (height / stride + 1));
   const int offset = stride / 2;
-  for (int v = offset; v < height; v += stride) {
-    for (int u = offset; u < width; u += stride) {
-      const float depth = level.depth.at(0, v, u);
-      if (!(depth > 0.0f) || !std::isfinite(depth)) continue;
-      if (have_map) {
-        const float alpha = render_.alpha.at(0, v, u);
-        if (alpha >= options_.seeding.alpha_threshold) {
-          const float rendered_depth = render_.depth.at(0, v, u) / alpha;
-          if (std::abs(rendered_depth - depth) <= options_.seeding.depth_error_ratio * depth) {
-            continue;
+  // Blocks of kBlock x kBlock grid pixels (see SeedingOptions::stride).
+  constexpr int kBlock = 16;
+  const int block_width = kBlock * stride;
+  for (int block_v = offset; block_v < height; block_v += block_width) {
+    for (int block_u = offset; block_u < width; block_u += block_width) {
+      const int v_end = std::min(height, block_v + block_width);
+      const int u_end = std::min(width, block_u + block_width);
+      for (int v = block_v; v < v_end; v += stride) {
+        for (int u = block_u; u < u_end; u += stride) {
+          const float depth = level.depth.at(0, v, u);
+          if (!(depth > 0.0f) || !std::isfinite(depth)) continue;
+          if (have_map) {
+            const float alpha = render_.alpha.at(0, v, u);
+            if (alpha >= options_.seeding.alpha_threshold) {
+              const float rendered_depth = render_.depth.at(0, v, u) / alpha;
+              if (std::abs(rendered_depth - depth) <= options_.seeding.depth_error_ratio * depth) {
+                continue;
+              }
+            }
           }
+          candidates.push_back({u, v, depth});
         }
       }
-      candidates.push_back({u, v, depth});
     }
   }
   if (candidates.empty()) return 0;
@@ -277,9 +264,12 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
   const float radius_per_metre = static_cast<float>(options_.seeding.radius_scale * stride / focal);
   const float opacity_logit = Logit(options_.seeding.initial_opacity);
   const bool have_semantic = !level.semantic.empty();
-  for (std::size_t k = 0; k < count; ++k) {
-    const Candidate& candidate = candidates[k];
-    const std::size_t i = first + k;
+  const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+  const std::ptrdiff_t seeds = static_cast<std::ptrdiff_t>(count);
+#pragma omp parallel for num_threads(team) schedule(static) if (seeds > 4096)
+  for (std::ptrdiff_t k = 0; k < seeds; ++k) {
+    const Candidate& candidate = candidates[static_cast<std::size_t>(k)];
+    const std::size_t i = first + static_cast<std::size_t>(k);
     const Eigen::Vector3d p_cam =
         camera.BackProject(Eigen::Vector2d(candidate.u, candidate.v), candidate.depth);
     const Eigen::Vector3d p_world = keyframe.T_world_cam * p_cam;
@@ -311,14 +301,26 @@ void GaussianMapper::UpdateKeyframePose(std::uint32_t id, const Pose& T_world_ca
   }
   const Eigen::Matrix3d rotation = correction.linear();
   const Eigen::Vector3d translation = correction.translation();
-  for (std::size_t i = 0; i < model_.size(); ++i) {
-    if (model_.anchor_keyframe[i] != id) continue;
-    const Eigen::Vector3d p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
-    const Eigen::Vector3d moved = rotation * p + translation;
-    model_.position_x[i] = static_cast<float>(moved.x());
-    model_.position_y[i] = static_cast<float>(moved.y());
-    model_.position_z[i] = static_cast<float>(moved.z());
+  // In the culler's chunks, so that only the chunks holding moved Gaussians are refitted.
+  const std::size_t n = model_.size();
+  const std::size_t chunk_rows = culler_.chunk_rows();
+  const std::size_t chunks = (n + chunk_rows - 1) / chunk_rows;
+  moved_chunks_.assign(chunks, 0);
+  const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+#pragma omp parallel for num_threads(team) schedule(static) if (n > 16384)
+  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
+    const std::size_t end = std::min(n, (chunk + 1) * chunk_rows);
+    for (std::size_t i = chunk * chunk_rows; i < end; ++i) {
+      if (model_.anchor_keyframe[i] != id) continue;
+      const Eigen::Vector3d p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
+      const Eigen::Vector3d moved = rotation * p + translation;
+      model_.position_x[i] = static_cast<float>(moved.x());
+      model_.position_y[i] = static_cast<float>(moved.y());
+      model_.position_z[i] = static_cast<float>(moved.z());
+      moved_chunks_[chunk] = 1;
+    }
   }
+  if (!culler_stale_ && culler_.rows() == n) culler_.RefitChunks(model_, moved_chunks_);
 }
 
 std::size_t GaussianMapper::PickKeyframe() {
@@ -427,14 +429,27 @@ TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
     terms = trainer_->Iterate(keyframe.id, level_index, level, view, iterations_);
     newest_ = Newest::kDevice;
   } else if (model_.size() > 0) {
-    rasterizer_->Forward(model_, view, &render_);
+    ForwardCulled(view, &render_);
     const int variant = (level.depth.empty() ? 0 : 1) | (level.semantic.empty() ? 0 : 2);
     terms = losses_[variant]->Evaluate(render_, level.rgb, level.depth, level.semantic,
                                        &output_gradients_);
-    gradients_.ResetFor(model_);
+    // Between iterations the gradient arrays are all zero (the rows of the last one are cleared
+    // after its step), so resizing them keeps them zero whatever the model did meanwhile.
+    if (gradients_.position_x.size() != model_.size()) {
+      gradients_.ResetFor(model_);
+    } else {
+      gradients_.ClearRows();  // an iteration that threw before its step left them
+    }
     rasterizer_->Backward(model_, view, render_, output_gradients_, &gradients_);
     AccumulateDensifyStatistics(view);
-    optimizer_.Step(&model_, gradients_);
+    if (options_.sparse_updates && !gradients_.all_rows) {
+      optimizer_.StepRows(&model_, gradients_, gradients_.rows);
+      culler_.Refit(model_, gradients_.rows);
+    } else {
+      optimizer_.Step(&model_, gradients_);
+      culler_stale_ = true;
+    }
+    gradients_.ClearRows();
   }
   ++keyframe.uses;
   keyframe.last_used = iterations_;
@@ -450,142 +465,6 @@ TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
   return terms;
 }
 
-void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
-  // View-space gradient in 3DGS's units: the gradient with respect to the projected mean in
-  // normalised device coordinates, |dL/du| W/2 and |dL/dv| H/2. The rasterizer gives dL/d mu in
-  // world coordinates; its component parallel to the image plane, times z / f, is the pixel
-  // gradient (the projection's Jacobian at the mean is f / z along x and y).
-  const Eigen::Matrix3f rotation = view.T_cam_world.linear().cast<float>();
-  const Eigen::Vector3f translation = view.T_cam_world.translation().cast<float>();
-  const float half_width = 0.5f * static_cast<float>(view.camera.width());
-  const float half_height = 0.5f * static_cast<float>(view.camera.height());
-  const float inverse_fx = 1.0f / static_cast<float>(view.camera.fx());
-  const float inverse_fy = 1.0f / static_cast<float>(view.camera.fy());
-  const std::size_t count = model_.size();
-  for (std::size_t i = 0; i < count; ++i) {
-    // A Gaussian that composited anywhere has a non-zero opacity gradient.
-    if (gradients_.opacity_logit[i] == 0.0f) continue;
-    const Eigen::Vector3f p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
-    const float z = (rotation.row(2).dot(p)) + translation.z();
-    const Eigen::Vector3f g_world(gradients_.position_x[i], gradients_.position_y[i],
-                                  gradients_.position_z[i]);
-    const Eigen::Vector3f g_cam = rotation * g_world;
-    const float gu = g_cam.x() * z * inverse_fx * half_width;
-    const float gv = g_cam.y() * z * inverse_fy * half_height;
-    gradient_sum_[i] += std::sqrt(gu * gu + gv * gv);
-    ++visible_count_[i];
-    last_visible_[i] = iterations_;
-  }
-}
-
-void GaussianMapper::DensifyAndPrune() {
-  const DensifyOptions& densify = options_.densify;
-  const std::size_t count = model_.size();
-  if (count == 0) return;
-
-  // Prune first, so clones and splits are taken from the Gaussians that stay.
-  std::vector<bool> keep(count, true);
-  const float prune_logit = densify.prune_opacity > 0.0f ? Logit(densify.prune_opacity)
-                                                         : -std::numeric_limits<float>::infinity();
-  const float max_log_radius = std::log(densify.max_radius);
-  std::size_t pruned = 0;
-  for (std::size_t i = 0; i < count; ++i) {
-    const bool transparent = model_.opacity_logit[i] < prune_logit;
-    const bool oversized = model_.log_radius[i] > max_log_radius;
-    const bool unseen = iterations_ - last_visible_[i] > densify.visibility_window;
-    if (transparent || oversized || unseen) {
-      keep[i] = false;
-      ++pruned;
-    }
-  }
-
-  // Candidates for densification among the kept ones.
-  const float split_log_radius = std::log(densify.split_radius);
-  std::vector<std::size_t> clones;
-  std::vector<std::size_t> splits;
-  for (std::size_t i = 0; i < count; ++i) {
-    if (!keep[i] || visible_count_[i] == 0) continue;
-    const float mean_gradient = gradient_sum_[i] / static_cast<float>(visible_count_[i]);
-    if (mean_gradient <= densify.gradient_threshold) continue;
-    if (model_.log_radius[i] <= split_log_radius) {
-      clones.push_back(i);
-    } else {
-      splits.push_back(i);
-    }
-  }
-  // Respect the budget: the Gaussians with the largest gradients first would be ideal; keeping the
-  // lists in index order and truncating is simpler and the budget is a safety limit.
-  const std::size_t children = static_cast<std::size_t>(densify.split_children);
-  const std::size_t kept = count - pruned;
-  std::size_t room = densify.max_gaussians > kept ? densify.max_gaussians - kept : 0;
-  if (clones.size() > room) clones.resize(room);
-  room -= clones.size();
-  // A split replaces one Gaussian by `children`: it needs children - 1 rows of room.
-  const std::size_t max_splits = room / (children - 1);
-  if (splits.size() > max_splits) splits.resize(max_splits);
-
-  // New rows are appended before compaction so that row indices stay valid while copying.
-  const std::size_t added = clones.size() + children * splits.size();
-  std::size_t row = added > 0 ? AppendAll(added) : count;
-  for (const std::size_t i : clones) CopyGaussian(model_, i, row++);
-  std::normal_distribution<float> normal(0.0f, 1.0f);
-  const float log_shrink = std::log(densify.split_shrink);
-  for (const std::size_t i : splits) {
-    const float radius = std::exp(model_.log_radius[i]);
-    for (std::size_t c = 0; c < children; ++c) {
-      CopyGaussian(model_, i, row);
-      model_.position_x[row] += radius * normal(random_);
-      model_.position_y[row] += radius * normal(random_);
-      model_.position_z[row] += radius * normal(random_);
-      model_.log_radius[row] -= log_shrink;
-      ++row;
-    }
-    keep[i] = false;
-  }
-  keep.resize(model_.size(), true);
-  CompactAll(keep);
-  counters_.cloned += clones.size();
-  counters_.split += splits.size();
-  counters_.pruned += pruned;
-
-  // Statistics restart after every pass (3DGS resets its accumulators when it densifies).
-  std::fill(gradient_sum_.begin(), gradient_sum_.end(), 0.0f);
-  std::fill(visible_count_.begin(), visible_count_.end(), 0u);
-}
-
-void GaussianMapper::PruneLeastOpaque(std::size_t count) {
-  if (count == 0) return;
-  count = std::min(count, model_.size());
-  std::vector<std::size_t> order(model_.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::nth_element(order.begin(), order.begin() + static_cast<std::ptrdiff_t>(count - 1),
-                   order.end(), [this](std::size_t a, std::size_t b) {
-                     return model_.opacity_logit[a] < model_.opacity_logit[b] ||
-                            (model_.opacity_logit[a] == model_.opacity_logit[b] && a < b);
-                   });
-  std::vector<bool> keep(model_.size(), true);
-  for (std::size_t k = 0; k < count; ++k) keep[order[k]] = false;
-  CompactAll(keep);
-  counters_.pruned += count;
-}
-
-std::size_t GaussianMapper::AppendAll(std::size_t count) {
-  const std::size_t first = model_.Append(count);
-  optimizer_.Append(count);
-  gradient_sum_.resize(model_.size(), 0.0f);
-  visible_count_.resize(model_.size(), 0u);
-  last_visible_.resize(model_.size(), iterations_);
-  return first;
-}
-
-void GaussianMapper::CompactAll(const std::vector<bool>& keep) {
-  model_.Compact(keep);
-  optimizer_.Compact(keep);
-  CompactRows(gradient_sum_, keep);
-  CompactRows(visible_count_, keep);
-  CompactRows(last_visible_, keep);
-}
-
 void GaussianMapper::Render(const PinholeCamera& camera, const Pose& T_world_cam,
                             RenderOutput* output) {
   RGBDS_CHECK(IsFinitePose(T_world_cam), "Gaussian mapper: render pose is not finite");
@@ -594,11 +473,20 @@ void GaussianMapper::Render(const PinholeCamera& camera, const Pose& T_world_cam
 
 void GaussianMapper::RenderModel(const RenderView& view, RenderOutput* output) {
   if (trainer_ == nullptr) {
-    rasterizer_->Forward(model_, view, output);
+    ForwardCulled(view, output);
     return;
   }
   SyncToDevice();
   trainer_->Render(view, output);
+}
+
+void GaussianMapper::ForwardCulled(const RenderView& view, RenderOutput* output) {
+  if (culler_stale_ || culler_.rows() != model_.size()) {
+    culler_.Rebuild(model_);
+    culler_stale_ = false;
+  }
+  culler_.Candidates(view, options_.rasterizer, &candidates_);
+  rasterizer_->ForwardCandidates(model_, view, candidates_, output);
 }
 
 void GaussianMapper::SyncToHost() const {
@@ -621,127 +509,6 @@ void GaussianMapper::Export(const std::filesystem::path& folder) const {
   SyncToHost();
   WriteGaussianPly(folder / "gaussians.ply", model_);
   WriteSemanticGaussianPly(folder / "gaussians_semantic.ply", model_);
-}
-
-std::vector<GaussianKeyframeState> GaussianMapper::KeyframeStates() const {
-  std::vector<GaussianKeyframeState> states;
-  states.reserve(keyframes_.size());
-  for (const Keyframe& keyframe : keyframes_) {
-    states.push_back(
-        {keyframe.id, keyframe.T_world_cam, keyframe.uses, keyframe.last_used, keyframe.added_at});
-  }
-  return states;
-}
-
-namespace {
-
-// AdamOptimizer's slots as (group, array) pairs, in its order.
-constexpr std::pair<AdamGroup, int> kAdamSlots[8] = {
-    {AdamGroup::kPosition, 0},  {AdamGroup::kPosition, 1}, {AdamGroup::kPosition, 2},
-    {AdamGroup::kLogRadius, 0}, {AdamGroup::kOpacity, 0},  {AdamGroup::kShDc, 0},
-    {AdamGroup::kShRest, 0},    {AdamGroup::kSemantic, 0}};
-
-}  // namespace
-
-GaussianTrainingState GaussianMapper::TrainingState() const {
-  SyncToHost();
-  GaussianTrainingState state;
-  state.iterations = iterations_;
-  state.gradient_sum = gradient_sum_;
-  state.visible_count = visible_count_;
-  state.last_visible = last_visible_;
-  std::ostringstream random;
-  random << random_;
-  state.random_state = random.str();
-  state.seeded = counters_.seeded;
-  state.cloned = counters_.cloned;
-  state.split = counters_.split;
-  state.pruned = counters_.pruned;
-  state.optimizer_step = optimizer_.step();
-  for (std::size_t s = 0; s < state.first_moment.size(); ++s) {
-    state.first_moment[s] = optimizer_.first_moment(kAdamSlots[s].first, kAdamSlots[s].second);
-    state.second_moment[s] = optimizer_.second_moment(kAdamSlots[s].first, kAdamSlots[s].second);
-  }
-  return state;
-}
-
-void GaussianMapper::RestoreKeyframe(const GaussianKeyframeState& state,
-                                     const ImagePyramidInput& images) {
-  RGBDS_CHECK(!HasKeyframe(state.id), "Gaussian mapper: keyframe id {} was already added",
-              state.id);
-  CheckKeyframePose(state.T_world_cam, "restored pose", state.id);
-  Keyframe keyframe;
-  keyframe.id = state.id;
-  keyframe.T_world_cam = state.T_world_cam;
-  BuildPyramid(keyframe, images);
-  keyframe.uses = state.uses;
-  keyframe.last_used = state.last_used;
-  keyframe.added_at = state.added_at;
-  keyframes_.push_back(std::move(keyframe));
-  keyframe_index_[state.id] = keyframes_.size() - 1;
-  ReleaseImagesOverBudget(&keyframes_.back());
-}
-
-void GaussianMapper::RestoreModel(const GaussianModel& model, const GaussianTrainingState* state) {
-  RGBDS_CHECK(model.sh_degree() == options_.sh_degree,
-              "Gaussian mapper: the restored model has SH degree {}, the mapper's options {}",
-              model.sh_degree(), options_.sh_degree);
-  const std::size_t n = model.size();
-  RGBDS_CHECK(n <= options_.densify.max_gaussians,
-              "Gaussian mapper: the restored model holds {} Gaussians, over the budget of {} "
-              "(densify.max_gaussians)",
-              n, options_.densify.max_gaussians);
-  const std::size_t rest = 3 * static_cast<std::size_t>(model.sh_coefficients() - 1);
-  RGBDS_CHECK(model.position_x.size() == n && model.position_y.size() == n &&
-                  model.position_z.size() == n && model.opacity_logit.size() == n &&
-                  model.sh_dc.size() == 3 * n && model.sh_rest.size() == rest * n &&
-                  model.semantic.size() == 3 * n && model.anchor_keyframe.size() == n,
-              "Gaussian mapper: the restored model's arrays disagree in size ({} Gaussians)", n);
-  SyncToHost();  // the statistics' sizes must follow the model's on both sides
-  ChangedOnHost();
-  std::mt19937_64 random = random_;
-  if (state != nullptr) {
-    RGBDS_CHECK(state->gradient_sum.size() == n && state->visible_count.size() == n &&
-                    state->last_visible.size() == n,
-                "Gaussian mapper: the restored training state has {}, {} and {} statistics rows "
-                "for {} Gaussians",
-                state->gradient_sum.size(), state->visible_count.size(), state->last_visible.size(),
-                n);
-    std::istringstream text(state->random_state);
-    text >> random;
-    RGBDS_CHECK(!text.fail(), "Gaussian mapper: the restored sampler state does not parse");
-  }
-
-  GaussianModel restored(model.sh_degree(), model_.max_size());
-  restored.Reserve(n);
-  restored.Append(n);
-  restored.position_x = model.position_x;
-  restored.position_y = model.position_y;
-  restored.position_z = model.position_z;
-  restored.log_radius = model.log_radius;
-  restored.opacity_logit = model.opacity_logit;
-  restored.sh_dc = model.sh_dc;
-  restored.sh_rest = model.sh_rest;
-  restored.semantic = model.semantic;
-  restored.anchor_keyframe = model.anchor_keyframe;
-  model_ = std::move(restored);
-  optimizer_ = AdamOptimizer(options_.adam, model_);
-  if (state != nullptr) {
-    optimizer_.Restore(state->optimizer_step, state->first_moment, state->second_moment);
-    iterations_ = state->iterations;
-    gradient_sum_ = state->gradient_sum;
-    visible_count_ = state->visible_count;
-    last_visible_ = state->last_visible;
-    random_ = random;
-    counters_.seeded = state->seeded;
-    counters_.cloned = state->cloned;
-    counters_.split = state->split;
-    counters_.pruned = state->pruned;
-  } else {
-    gradient_sum_.assign(n, 0.0f);
-    visible_count_.assign(n, 0u);
-    last_visible_.assign(n, iterations_);
-  }
 }
 
 GaussianMapperStats GaussianMapper::stats() const {

@@ -46,15 +46,40 @@ void GaussianModel::Compact(const std::vector<bool>& keep) {
   RGBDS_CHECK(keep.size() == size(), "keep mask has {} entries, expected one per Gaussian ({})",
               keep.size(), size());
   const std::size_t rest = static_cast<std::size_t>(sh_coefficients() - 1);
-  CompactRows(position_x, keep, 1);
-  CompactRows(position_y, keep, 1);
-  CompactRows(position_z, keep, 1);
-  CompactRows(log_radius, keep, 1);
-  CompactRows(opacity_logit, keep, 1);
-  CompactRows(sh_dc, keep, 3);
-  if (rest > 0) CompactRows(sh_rest, keep, 3 * rest);
-  CompactRows(semantic, keep, 3);
-  CompactRows(anchor_keyframe, keep, 1);
+  // The arrays are independent: compacted side by side (densify and prune run on maps of
+  // millions of Gaussians).
+#pragma omp parallel for schedule(dynamic, 1) if (size() > 16384)
+  for (int array = 0; array < 9; ++array) {
+    switch (array) {
+      case 0:
+        CompactRows(position_x, keep, 1);
+        break;
+      case 1:
+        CompactRows(position_y, keep, 1);
+        break;
+      case 2:
+        CompactRows(position_z, keep, 1);
+        break;
+      case 3:
+        CompactRows(log_radius, keep, 1);
+        break;
+      case 4:
+        CompactRows(opacity_logit, keep, 1);
+        break;
+      case 5:
+        CompactRows(sh_dc, keep, 3);
+        break;
+      case 6:
+        if (rest > 0) CompactRows(sh_rest, keep, 3 * rest);
+        break;
+      case 7:
+        CompactRows(semantic, keep, 3);
+        break;
+      default:
+        CompactRows(anchor_keyframe, keep, 1);
+        break;
+    }
+  }
 }
 
 }  // namespace rgbds

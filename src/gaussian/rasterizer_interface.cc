@@ -3,7 +3,9 @@
 #include "rgbds/core/error.h"
 #include "rgbds/gaussian/rasterizer.h"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace rgbds {
 
@@ -33,6 +35,55 @@ void GaussianGradients::ResetFor(const GaussianModel& model) {
   sh_dc.assign(3 * n, 0.0f);
   sh_rest.assign(3 * rest * n, 0.0f);
   semantic.assign(3 * n, 0.0f);
+  rows.clear();
+  all_rows = false;
+}
+
+void GaussianGradients::ClearRows() {
+  if (all_rows) {
+    for (std::vector<float>* array : {&position_x, &position_y, &position_z, &log_radius,
+                                      &opacity_logit, &sh_dc, &sh_rest, &semantic}) {
+      std::fill(array->begin(), array->end(), 0.0f);
+    }
+    all_rows = false;
+    rows.clear();
+    return;
+  }
+  const std::size_t n = position_x.size();
+  const std::size_t rest = n > 0 ? sh_rest.size() / n : 0;
+  // Runs of consecutive rows (the usual case: the culler's chunks) are cleared as blocks.
+  auto clear = [](std::vector<float>& array, std::size_t stride, std::size_t begin,
+                  std::size_t end) {
+    std::fill(array.begin() + static_cast<std::ptrdiff_t>(stride * begin),
+              array.begin() + static_cast<std::ptrdiff_t>(stride * end), 0.0f);
+  };
+  for (std::size_t k = 0; k < rows.size();) {
+    std::size_t end = k + 1;
+    while (end < rows.size() && rows[end] == rows[end - 1] + 1) ++end;
+    const std::size_t first_row = rows[k], end_row = first_row + (end - k);
+    for (std::vector<float>* array :
+         {&position_x, &position_y, &position_z, &log_radius, &opacity_logit}) {
+      clear(*array, 1, first_row, end_row);
+    }
+    clear(sh_dc, 3, first_row, end_row);
+    clear(semantic, 3, first_row, end_row);
+    clear(sh_rest, rest, first_row, end_row);
+    k = end;
+  }
+  rows.clear();
+}
+
+void GaussianGradients::AddRows(const std::vector<std::uint32_t>& visible) {
+  if (all_rows) return;
+  if (rows.empty()) {
+    rows = visible;
+    return;
+  }
+  std::vector<std::uint32_t> merged;
+  merged.reserve(rows.size() + visible.size());
+  std::set_union(rows.begin(), rows.end(), visible.begin(), visible.end(),
+                 std::back_inserter(merged));
+  rows.swap(merged);
 }
 
 void CheckModel(const GaussianModel& model) {

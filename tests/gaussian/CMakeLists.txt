@@ -2,7 +2,7 @@ rgbds_test(rgbds_gaussian_tests
   SOURCES
     gaussian_model_test.cc compute_device_test.cc
     reference_renderer.cc rasterizer_forward_test.cc rasterizer_gradient_test.cc
-    losses_test.cc image_pyramid_test.cc adam_test.cc
+    losses_test.cc image_pyramid_test.cc adam_test.cc view_culler_test.cc
     fitting_test.cc
   DEPS rgbds_gaussian)
 # PLY I/O and render images: its own executable because the EXR checks read files with

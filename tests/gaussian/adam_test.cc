@@ -1,6 +1,8 @@
 #include "rgbds/gaussian/adam.h"
 
+#include <array>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -196,6 +198,174 @@ TEST(AdamTest, QuadraticConverges) {
       EXPECT_NEAR((*parameters[a])[i], target(a, i), tolerance) << "array " << a << " entry " << i;
     }
   }
+}
+
+// A model of `n` Gaussians at SH degree `degree` with distinct parameters, and gradients for
+// step `t` (distinct per row and array, changing sign over the steps).
+GaussianModel VariedModel(std::size_t n, int degree) {
+  GaussianModel model(degree);
+  model.Append(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    model.position_x[i] = 0.1f * static_cast<float>(i);
+    model.log_radius[i] = -3.0f + 0.01f * static_cast<float>(i);
+  }
+  return model;
+}
+
+void FillGradients(int t, GaussianGradients* gradients) {
+  auto fill = [t](std::vector<float>& values, float scale) {
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      values[i] = scale * std::sin(0.37f * static_cast<float>(i) + 1.3f * static_cast<float>(t));
+    }
+  };
+  fill(gradients->position_x, 1.0f);
+  fill(gradients->position_y, 0.5f);
+  fill(gradients->position_z, 2.0f);
+  fill(gradients->log_radius, 0.3f);
+  fill(gradients->opacity_logit, 0.7f);
+  fill(gradients->sh_dc, 0.2f);
+  fill(gradients->sh_rest, 0.05f);
+  fill(gradients->semantic, 0.4f);
+}
+
+std::vector<std::uint32_t> AllRows(std::size_t n) {
+  std::vector<std::uint32_t> rows(n);
+  for (std::size_t i = 0; i < n; ++i) rows[i] = static_cast<std::uint32_t>(i);
+  return rows;
+}
+
+// Where every row is stepped every time, StepRows is Step, bit for bit (appended rows included).
+TEST(AdamTest, SparseStepOfEveryRowIsTheDenseStep) {
+  for (int degree : {0, 2}) {
+    GaussianModel dense_model = VariedModel(40000, degree);  // over the parallel thresholds
+    GaussianModel sparse_model = dense_model;
+    AdamOptions options;
+    options.threads = 2;
+    AdamOptimizer dense(options, dense_model), sparse(options, sparse_model);
+    GaussianGradients gradients = ZeroGradients(dense_model);
+    for (int t = 0; t < 12; ++t) {
+      if (t == 5) {  // densify: new rows with zero moments on both
+        dense_model.Append(100);
+        sparse_model.Append(100);
+        dense.Append(100);
+        sparse.Append(100);
+        gradients = ZeroGradients(dense_model);
+      }
+      FillGradients(t, &gradients);
+      dense.Step(&dense_model, gradients);
+      sparse.StepRows(&sparse_model, gradients, AllRows(sparse_model.size()));
+    }
+    EXPECT_EQ(dense.step(), sparse.step());
+    EXPECT_EQ(dense_model.position_x, sparse_model.position_x) << "degree " << degree;
+    EXPECT_EQ(dense_model.position_z, sparse_model.position_z);
+    EXPECT_EQ(dense_model.log_radius, sparse_model.log_radius);
+    EXPECT_EQ(dense_model.opacity_logit, sparse_model.opacity_logit);
+    EXPECT_EQ(dense_model.sh_dc, sparse_model.sh_dc);
+    EXPECT_EQ(dense_model.sh_rest, sparse_model.sh_rest);
+    EXPECT_EQ(dense_model.semantic, sparse_model.semantic);
+    EXPECT_EQ(dense.first_moment(AdamGroup::kShRest), sparse.first_moment(AdamGroup::kShRest));
+    EXPECT_EQ(dense.second_moment(AdamGroup::kPosition, 1),
+              sparse.second_moment(AdamGroup::kPosition, 1));
+  }
+}
+
+// A row left out of k steps keeps its parameters while out; when stepped again, its moments are
+// the dense optimiser's after k zero-gradient steps (to float rounding of b^k) and its step uses
+// the global bias correction and position rate.
+TEST(AdamTest, SkippedRowsKeepTheirParametersAndDecayTheirMomentsLazily) {
+  GaussianModel dense_model = VariedModel(6, 0);
+  GaussianModel sparse_model = dense_model;
+  AdamOptions options;
+  options.threads = 1;
+  AdamOptimizer dense(options, dense_model), sparse(options, sparse_model);
+  GaussianGradients gradients = ZeroGradients(dense_model);
+  // Steps 1-3: every row. Steps 4-20: rows 0 and 1 only (rows 2-5 out of view, zero gradient
+  // for the dense optimiser). Step 21: every row.
+  const std::vector<std::uint32_t> every = AllRows(6), first_two = {0, 1};
+  GaussianModel frozen;
+  for (int t = 0; t < 21; ++t) {
+    FillGradients(t, &gradients);
+    const bool partial = t >= 3 && t < 20;
+    if (partial) {
+      for (std::size_t i = 2; i < 6; ++i) {
+        gradients.position_x[i] = gradients.position_y[i] = gradients.position_z[i] = 0.0f;
+        gradients.log_radius[i] = gradients.opacity_logit[i] = 0.0f;
+        for (int c = 0; c < 3; ++c) gradients.sh_dc[3 * i + c] = gradients.semantic[3 * i + c] = 0;
+      }
+    }
+    if (t == 3) frozen = sparse_model;
+    dense.Step(&dense_model, gradients);
+    sparse.StepRows(&sparse_model, gradients, partial ? first_two : every);
+    if (t == 19) {
+      // Rows 2-5 did not move in the sparse run, while the dense one moved them by momentum.
+      for (std::size_t i = 2; i < 6; ++i) {
+        EXPECT_EQ(sparse_model.log_radius[i], frozen.log_radius[i]);
+        EXPECT_NE(dense_model.log_radius[i], frozen.log_radius[i]);
+        EXPECT_EQ(sparse.moment_steps()[i], 3);
+      }
+      EXPECT_EQ(sparse.moment_steps()[0], 20);
+    }
+  }
+  // Rows 0 and 1 were stepped every time: bit for bit the dense run.
+  for (std::size_t i = 0; i < 2; ++i) {
+    EXPECT_EQ(sparse_model.position_x[i], dense_model.position_x[i]);
+    EXPECT_EQ(sparse_model.log_radius[i], dense_model.log_radius[i]);
+  }
+  // Rows 2-5: the dense moments, to rounding.
+  for (std::size_t i = 2; i < 6; ++i) {
+    EXPECT_NEAR(sparse.first_moment(AdamGroup::kLogRadius)[i],
+                dense.first_moment(AdamGroup::kLogRadius)[i],
+                1e-6 * std::abs(dense.first_moment(AdamGroup::kLogRadius)[i]) + 1e-12);
+    EXPECT_NEAR(sparse.second_moment(AdamGroup::kOpacity)[i],
+                dense.second_moment(AdamGroup::kOpacity)[i],
+                1e-6 * dense.second_moment(AdamGroup::kOpacity)[i] + 1e-15);
+    EXPECT_EQ(sparse.moment_steps()[i], 21);
+  }
+  // The last step of a row by hand: global t = 21, its caught-up moments, lr of step 20.
+  {
+    GaussianModel model = VariedModel(6, 0);
+    AdamOptimizer adam(options, model);
+    GaussianGradients g = ZeroGradients(model);
+    for (int t = 0; t < 3; ++t) {
+      FillGradients(t, &g);
+      adam.StepRows(&model, g, every);
+    }
+    const float m3 = adam.first_moment(AdamGroup::kLogRadius)[4];
+    const float v3 = adam.second_moment(AdamGroup::kLogRadius)[4];
+    const float before = model.log_radius[4];
+    for (int t = 3; t < 20; ++t) adam.StepRows(&model, g, first_two);
+    FillGradients(20, &g);
+    adam.StepRows(&model, g, every);
+    const double b1 = options.beta1, b2 = options.beta2, grad = g.log_radius[4];
+    const double m = std::pow(b1, 18) * m3 + (1 - b1) * grad;
+    const double v = std::pow(b2, 18) * v3 + (1 - b2) * grad * grad;
+    const double expected = before - options.log_radius_lr / (1 - std::pow(b1, 21)) * m /
+                                         (std::sqrt(v / (1 - std::pow(b2, 21))) + options.epsilon);
+    EXPECT_NEAR(model.log_radius[4], expected, 1e-6);
+  }
+  // A dense step catches every lagging row up first.
+  sparse.StepRows(&sparse_model, gradients, first_two);
+  sparse.Step(&sparse_model, gradients);
+  for (long long step : sparse.moment_steps()) EXPECT_EQ(step, sparse.step());
+}
+
+TEST(AdamTest, SparseStepChecksItsRowsAndRestoreItsMomentSteps) {
+  GaussianModel model = VariedModel(4, 0);
+  AdamOptimizer adam(AdamOptions{}, model);
+  GaussianGradients gradients = ZeroGradients(model);
+  EXPECT_THROW(adam.StepRows(&model, gradients, {1, 4}), Error);
+  adam.StepRows(&model, gradients, {1, 3});
+  std::array<std::vector<float>, 8> first, second;
+  for (int s = 0; s < 8; ++s) {
+    first[s].assign(s == 5 || s == 7 ? 12 : s == 6 ? 0 : 4, 0.0f);
+    second[s] = first[s];
+  }
+  EXPECT_THROW(adam.Restore(3, first, second, {0, 1, 2}), Error);     // one short
+  EXPECT_THROW(adam.Restore(3, first, second, {0, 1, 2, 4}), Error);  // beyond the step
+  adam.Restore(3, first, second, {0, 1, 2, 3});
+  EXPECT_EQ(adam.moment_steps(), (std::vector<long long>{0, 1, 2, 3}));
+  adam.Restore(3, first, second);
+  EXPECT_EQ(adam.moment_steps(), (std::vector<long long>{3, 3, 3, 3}));
 }
 
 TEST(AdamTest, RejectsBadOptionsAndSizes) {

@@ -159,7 +159,7 @@ TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
   EXPECT_EQ(written.iterations, 25);
 
   const GaussianMapData data = ReadGaussianMap(path);
-  EXPECT_EQ(data.info.format_version, 1u);
+  EXPECT_EQ(data.info.format_version, 2u);
   EXPECT_EQ(data.info.gaussians, mapper->model().size());
   EXPECT_EQ(data.info.keyframes, 3u);
   EXPECT_EQ(data.info.sh_degree, 0);
@@ -319,11 +319,11 @@ TEST(GaussianMapIo, RefusesTruncatedCorruptForeignAndNewerFiles) {
 
   const fs::path newer = folder / "newer.bin";
   std::vector<std::uint8_t> bumped = bytes;
-  bumped[8] = 2;  // the version field, little-endian
+  bumped[8] = 3;  // the version field, little-endian
   WriteBytes(newer, bumped);
   message = ErrorOf([&] { ReadGaussianMap(newer); });
   ExpectContains(message, newer.string());
-  ExpectContains(message, "version 2 is newer than this build reads (up to 1)");
+  ExpectContains(message, "version 3 is newer than this build reads (up to 2)");
 
   message = ErrorOf([&] { ReadGaussianMap(folder / "missing.bin"); });
   ExpectContains(message, "missing.bin");

@@ -211,6 +211,50 @@ TEST(GaussianMapper, TrainingFitsTheKeyframe) {
   EXPECT_NEAR(cv::mean(depth)[0], 2.0, 0.01);
 }
 
+// Sparse updates step only the Gaussians in view. On one keyframe the set in view stays the same
+// and a Gaussian never in view has zero moments, so the dense optimiser does nothing to it
+// either: the two runs agree bit for bit. With two keyframes that see different parts, the
+// sparse run leaves the Gaussians out of view where they are and the dense one moves them.
+TEST(GaussianMapper, SparseUpdatesMatchDenseOnesWhereEverythingIsInView) {
+  GaussianMapperOptions options = TestOptions();
+  options.seeding.stride = 2;
+  options.threads = 2;
+  GaussianMapperOptions dense_options = options;
+  dense_options.sparse_updates = false;
+  GaussianMapper sparse(kCamera, options), dense(kCamera, dense_options);
+  for (GaussianMapper* mapper : {&sparse, &dense}) {
+    mapper->AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f, 1e-3f));
+    for (int k = 0; k < 20; ++k) mapper->StepOn(0, k % 3);
+  }
+  EXPECT_EQ(sparse.model().position_x, dense.model().position_x);
+  EXPECT_EQ(sparse.model().log_radius, dense.model().log_radius);
+  EXPECT_EQ(sparse.model().opacity_logit, dense.model().opacity_logit);
+  EXPECT_EQ(sparse.model().sh_dc, dense.model().sh_dc);
+  EXPECT_EQ(sparse.model().semantic, dense.model().semantic);
+
+  // Keyframe 1 looks 90 degrees to the side: keyframe 0's Gaussians are out of its view.
+  const Pose side =
+      MakePose(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY())),
+               Eigen::Vector3d::Zero());
+  for (GaussianMapper* mapper : {&sparse, &dense}) {
+    mapper->AddKeyframe(1, side, PlaneImages(1.5f));
+  }
+  const GaussianModel before = sparse.model();
+  for (GaussianMapper* mapper : {&sparse, &dense}) {
+    for (int k = 0; k < 5; ++k) mapper->StepOn(1, 0);
+  }
+  std::size_t kept = 0, moved = 0, anchored = 0;
+  for (std::size_t i = 0; i < before.size(); ++i) {
+    if (before.anchor_keyframe[i] != 0) continue;
+    ++anchored;
+    kept += sparse.model().position_x[i] == before.position_x[i];
+    moved += dense.model().position_x[i] != before.position_x[i];
+  }
+  EXPECT_GT(anchored, 0u);
+  EXPECT_EQ(kept, anchored);
+  EXPECT_GT(moved, anchored / 2);
+}
+
 TEST(GaussianMapper, PrunesTransparentGaussians) {
   GaussianMapperOptions options = TestOptions();
   options.densify.interval = 1;

@@ -58,6 +58,18 @@ struct AdamOptions {
 //
 // The moments follow the model: Append() and Compact() must be called with the model's
 // Append()/Compact() so that row i of the moments is Gaussian i.
+//
+// Sparse steps (StepRows: only the rows a view saw, "selective Adam"). A row that is not stepped
+// keeps its parameters: it gets none of the updates that the dense optimiser would make from its
+// momentum alone while it is out of view. Its moments are decayed lazily instead: each row
+// remembers the step that last brought its moments up to date, and when it is stepped again k
+// steps later its moments are first multiplied by b1^k and b2^k, what k dense steps with a zero
+// gradient would have left (up to float rounding of the powers). So the moments are always the
+// dense optimiser's, and the bias correction (1 - b^t with the global t) and the position rate
+// (scene_extent * position(t - 1), the global schedule) are exactly the dense ones: the rule
+// differs from Step() only in the momentum-only updates of rows out of view. A row stepped at
+// every step (k = 0) is updated bit for bit as by Step(); Step() itself first catches up rows
+// that skipped steps.
 class AdamOptimizer {
  public:
   // Zero moments for the model's current Gaussians; sh_rest's stride comes from its SH degree.
@@ -74,6 +86,10 @@ class AdamOptimizer {
   // Gradient arrays must have the model's layout and size, except that an empty array skips its
   // group (its parameters and moments stay). Throws rgbds::Error for a size mismatch.
   void Step(GaussianModel* model, const GaussianGradients& gradients);
+  // One step of the rows `rows` only (ascending, unique, < size()), by the sparse rule above:
+  // O(rows), the other rows' parameters and moments are not touched. Same checks as Step().
+  void StepRows(GaussianModel* model, const GaussianGradients& gradients,
+                const std::vector<std::uint32_t>& rows);
 
   // New Gaussians at the end, with zero moments.
   void Append(std::size_t count);
@@ -84,9 +100,15 @@ class AdamOptimizer {
 
   // Reinstalls a saved state (a checkpoint): the completed steps and the moments of every array
   // in slot order (x, y, z, log_radius, opacity_logit, sh_dc, sh_rest, semantic), each of
-  // size() * its stride floats. Throws rgbds::Error for a size mismatch or a negative step.
+  // size() * its stride floats, and each row's moment step (see moment_steps(); empty: every
+  // row's moments are current). Throws rgbds::Error for a size mismatch, a negative step or a
+  // moment step outside [0, step].
   void Restore(long long step, const std::array<std::vector<float>, 8>& first,
-               const std::array<std::vector<float>, 8>& second);
+               const std::array<std::vector<float>, 8>& second,
+               const std::vector<long long>& moment_steps = {});
+  // Per row, the step at which its moments were last brought up to date (rows stepped by
+  // StepRows() lag behind step() until they are stepped again). [size()]
+  const std::vector<long long>& moment_steps() const { return moment_step_; }
 
   // Moments of one array (tests and checkpoints): array 0..2 = x, y, z for kPosition, else 0.
   const std::vector<float>& first_moment(AdamGroup group, int array = 0) const;
@@ -104,11 +126,16 @@ class AdamOptimizer {
   static constexpr int kSlotCount = 8;
 
   const Slot& SlotOf(AdamGroup group, int array) const;
+  void CheckStep(const GaussianModel& model, const GaussianGradients& gradients) const;
+  // Decays the moments of row `row` from its moment step to step_ - 1 (before a step).
+  void CatchUp(std::size_t row);
 
   AdamOptions options_;
   std::size_t size_ = 0;
   long long step_ = 0;
   std::array<Slot, kSlotCount> slots_;
+  std::vector<long long> moment_step_;  // [N]
+  bool lagging_ = false;                // some row's moment step is behind step_
 };
 
 }  // namespace rgbds

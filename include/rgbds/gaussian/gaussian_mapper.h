@@ -20,6 +20,7 @@
 #include "rgbds/gaussian/image_pyramid.h"
 #include "rgbds/gaussian/losses.h"
 #include "rgbds/gaussian/rasterizer.h"
+#include "rgbds/gaussian/view_culler.h"
 
 namespace rgbds {
 
@@ -43,7 +44,10 @@ struct TrainingSchedule {
 
 // Seeding of new Gaussians from a keyframe's RGB-D image (level 0).
 struct SeedingOptions {
-  int stride = 1;  // pixels of the seeding grid (every stride-th pixel of every stride-th row)
+  // Pixels of the seeding grid (every stride-th pixel of every stride-th row). New Gaussians are
+  // appended block by block (blocks of 16 x 16 grid pixels, row-major inside a block and among
+  // blocks), so that consecutive rows lie close together in space (ViewCuller's chunks).
+  int stride = 1;
   // A grid pixel is seeded where the current map does not explain it: its rendered alpha is below
   // `alpha_threshold`, or its rendered mean depth differs from the measured depth by more than
   // `depth_error_ratio` times the measured depth (in front of it or behind it).
@@ -91,8 +95,14 @@ struct GaussianMapperOptions {
   TrainingLossOptions loss;
   AdamOptions adam;
   RasterizerOptions rasterizer;
-  std::uint64_t seed = 1;  // keyframe sampling and split draws
-  int threads = 0;         // OpenMP threads of every stage (0 = OpenMP's default)
+  // Training and rendering read only the Gaussians that can be in view (ViewCuller), and the
+  // gradients, the optimiser step (AdamOptimizer::StepRows) and the densification statistics
+  // cover only the Gaussians in view. Off: every iteration steps the whole model (the dense
+  // optimiser, as the CUDA back-end does). Rendering is the same either way.
+  bool sparse_updates = true;
+  std::size_t cull_chunk_rows = 256;  // rows per ViewCuller chunk
+  std::uint64_t seed = 1;             // keyframe sampling and split draws
+  int threads = 0;                    // OpenMP threads of every stage (0 = OpenMP's default)
   // Where training and rendering run: kCuda keeps the model, the optimiser and the keyframe
   // images on the GPU across iterations (kAuto: CUDA where it can be used, see compute_device.h).
   ComputeDevice device = ComputeDevice::kCpu;
@@ -154,6 +164,9 @@ struct GaussianTrainingState {
   long long optimizer_step = 0;
   std::array<std::vector<float>, 8> first_moment;
   std::array<std::vector<float>, 8> second_moment;
+  // Per Gaussian, the step its moments are current at (AdamOptimizer::moment_steps); empty:
+  // every row's are current (maps saved before sparse steps).
+  std::vector<long long> moment_step;
 };
 
 // GaussianMapping's algorithm, with no thread inside (see GaussianMappingThread for the thread):
@@ -277,6 +290,9 @@ class GaussianMapper {
   TrainingLossTerms TrainOn(Keyframe& keyframe, int level);
   std::size_t Seed(const Keyframe& keyframe);
   void RenderModel(const RenderView& view, RenderOutput* output);
+  // The CPU forward pass of `view` over the culler's candidates (rebuilding the culler first
+  // when the model changed shape).
+  void ForwardCulled(const RenderView& view, RenderOutput* output);
   void AccumulateDensifyStatistics(const RenderView& view);
   void DensifyAndPrune();
   // Removes the `count` least opaque Gaussians (making room under the budget).
@@ -320,7 +336,15 @@ class GaussianMapper {
   mutable std::vector<std::uint32_t> visible_count_;
   mutable std::vector<long long> last_visible_;  // iteration it was last visible (creation counts)
 
+  // The culler over model_'s rows (CPU only); stale after rows were added, removed or moved at
+  // large, rebuilt before its next use.
+  ViewCuller culler_;
+  bool culler_stale_ = true;
+
   // Reused buffers.
+  std::vector<std::uint32_t> candidates_;
+  std::vector<std::uint8_t> moved_chunks_;
+  std::vector<std::uint8_t> decisions_;  // densify and prune, per Gaussian
   RenderOutput render_;
   RenderOutputGradients output_gradients_;
   GaussianGradients gradients_;

@@ -52,9 +52,20 @@ struct GaussianGradients {
   std::vector<float> sh_dc;
   std::vector<float> sh_rest;
   std::vector<float> semantic;
+  // The rows that Backward() calls since the last reset may have made non-zero, ascending and
+  // unique: the Gaussians in view. A back-end that does not track them sets all_rows instead.
+  // Sparse consumers (AdamOptimizer::StepRows, the mapper's statistics) read only these rows.
+  std::vector<std::uint32_t> rows;
+  bool all_rows = false;
 
-  // Sizes every array like `model`'s and sets it to zero (no reallocation when large enough).
+  // Sizes every array like `model`'s and sets it to zero (no reallocation when large enough);
+  // no row is listed.
   void ResetFor(const GaussianModel& model);
+  // Zeroes the listed rows only (every row with all_rows) and clears the list: O(rows), for
+  // arrays already sized for the model.
+  void ClearRows();
+  // Adds `visible` (ascending, unique) to `rows`.
+  void AddRows(const std::vector<std::uint32_t>& visible);
 };
 
 // Figures of the last Forward() / Backward() (for benchmarks and logs; zero where a back-end
@@ -90,7 +101,19 @@ class Rasterizer {
   virtual ~Rasterizer() = default;
   virtual void Forward(const GaussianModel& model, const RenderView& view,
                        RenderOutput* output) = 0;
-  // Adds dL/d(parameters) of the last Forward() into `gradients` (sized by ResetFor()).
+  // Forward() that reads only the rows `candidates` (ascending, unique) of `model`: the same
+  // outputs as Forward() whenever no other row is visible in `view` (ViewCuller::Candidates
+  // guarantees it), at a cost that follows the candidates instead of the model. Backward()
+  // then works as after Forward(). The default renders the whole model (back-ends that keep it
+  // dense, e.g. CUDA).
+  virtual void ForwardCandidates(const GaussianModel& model, const RenderView& view,
+                                 const std::vector<std::uint32_t>& candidates,
+                                 RenderOutput* output) {
+    (void)candidates;
+    Forward(model, view, output);
+  }
+  // Adds dL/d(parameters) of the last Forward() into `gradients` (sized by ResetFor()) and
+  // lists the rows it wrote in gradients->rows (or sets all_rows).
   virtual void Backward(const GaussianModel& model, const RenderView& view,
                         const RenderOutput& output, const RenderOutputGradients& output_gradients,
                         GaussianGradients* gradients) = 0;

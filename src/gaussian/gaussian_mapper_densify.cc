@@ -188,7 +188,7 @@ std::size_t GaussianMapper::AppendAll(std::size_t count) {
 }
 
 void GaussianMapper::CompactAll(const std::vector<bool>& keep) {
-  model_.Compact(keep);
+  model_.Compact(keep, options_.threads > 0 ? options_.threads : omp_get_max_threads());
   optimizer_.Compact(keep);
   CompactRows(gradient_sum_, keep);
   CompactRows(visible_count_, keep);

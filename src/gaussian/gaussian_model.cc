@@ -42,13 +42,14 @@ std::size_t GaussianModel::Append(std::size_t count) {
   return first;
 }
 
-void GaussianModel::Compact(const std::vector<bool>& keep) {
+void GaussianModel::Compact(const std::vector<bool>& keep, int threads) {
   RGBDS_CHECK(keep.size() == size(), "keep mask has {} entries, expected one per Gaussian ({})",
               keep.size(), size());
   const std::size_t rest = static_cast<std::size_t>(sh_coefficients() - 1);
   // The arrays are independent: compacted side by side (densify and prune run on maps of
   // millions of Gaussians).
-#pragma omp parallel for schedule(dynamic, 1) if (size() > 16384)
+#pragma omp parallel for num_threads(threads > 1 ? threads : 1) \
+    schedule(dynamic, 1) if (threads > 1 && size() > 16384)
   for (int array = 0; array < 9; ++array) {
     switch (array) {
       case 0:

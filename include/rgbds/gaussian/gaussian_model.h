@@ -37,8 +37,9 @@ class GaussianModel {
   // Appends `count` Gaussians with zero parameters (radius 1 m, opacity 0.5, grey) and returns the
   // index of the first; the caller fills them in. Throws rgbds::Error beyond max_size.
   std::size_t Append(std::size_t count);
-  // Keeps the Gaussians whose keep[i] is true, preserving their order (prune).
-  void Compact(const std::vector<bool>& keep);
+  // Keeps the Gaussians whose keep[i] is true, preserving their order (prune). `threads` > 1
+  // compacts the arrays side by side (OpenMP; large maps only).
+  void Compact(const std::vector<bool>& keep, int threads = 1);
 
   std::vector<float> position_x, position_y, position_z;
   std::vector<float> log_radius;

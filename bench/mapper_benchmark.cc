@@ -110,33 +110,19 @@ RoomMaps& Room(int threads) {
   RasterizerOptions raster;
   raster.threads = threads;
   auto rasterizer = MakeCpuRasterizer(raster);
+  const RenderView view{dataset->camera(), first.T_world_cam->inverse()};
   RenderOutput render;
-  rasterizer->Forward(model, RenderView{dataset->camera(), first.T_world_cam->inverse()}, &render);
+  rasterizer->Forward(model, view, &render);
   GaussianGradients gradients;
   gradients.ResetFor(model);
   RenderOutputGradients output_gradients;
   output_gradients.alpha = render.alpha;  // d(alpha) = 1: every visible Gaussian gets a gradient
   for (float& value : output_gradients.alpha.data) value = 1.0f;
-  rasterizer->Backward(model, RenderView{dataset->camera(), first.T_world_cam->inverse()}, render,
-                       output_gradients, &gradients);
-  const std::size_t rest = 3 * static_cast<std::size_t>(model.sh_coefficients() - 1);
-  GaussianModel visible(model.sh_degree(), model.size());
-  for (std::size_t i = 0; i < model.size(); ++i) {
-    if (gradients.opacity_logit[i] == 0.0f) continue;
-    const std::size_t j = visible.Append(1);
-    visible.position_x[j] = model.position_x[i];
-    visible.position_y[j] = model.position_y[i];
-    visible.position_z[j] = model.position_z[i];
-    visible.log_radius[j] = model.log_radius[i];
-    visible.opacity_logit[j] = model.opacity_logit[i];
-    for (int c = 0; c < 3; ++c) {
-      visible.sh_dc[3 * j + c] = model.sh_dc[3 * i + c];
-      visible.semantic[3 * j + c] = model.semantic[3 * i + c];
-    }
-    for (std::size_t k = 0; k < rest; ++k)
-      visible.sh_rest[rest * j + k] = model.sh_rest[rest * i + k];
-    visible.anchor_keyframe[j] = model.anchor_keyframe[i];
-  }
+  rasterizer->Backward(model, view, render, output_gradients, &gradients);
+  std::vector<bool> keep(model.size());
+  for (std::size_t i = 0; i < model.size(); ++i) keep[i] = gradients.opacity_logit[i] != 0.0f;
+  GaussianModel visible = model;
+  visible.Compact(keep);
   room.total = model.size();
   room.visible = visible.size();
   room.visible_only = std::make_unique<GaussianMapper>(dataset->camera(), options);

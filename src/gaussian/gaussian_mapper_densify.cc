@@ -49,8 +49,9 @@ void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
   const float half_height = 0.5f * static_cast<float>(view.camera.height());
   const float inverse_fx = 1.0f / static_cast<float>(view.camera.fx());
   const float inverse_fy = 1.0f / static_cast<float>(view.camera.fy());
-  // The rows in view (a row out of view has a zero gradient and is skipped below anyway).
-  const bool every_row = gradients_.all_rows || !options_.sparse_updates;
+  // The rows Backward() listed, every row where a back-end lists none (a row out of view has a
+  // zero gradient and is skipped below anyway).
+  const bool every_row = gradients_.all_rows;
   const std::ptrdiff_t count =
       static_cast<std::ptrdiff_t>(every_row ? model_.size() : gradients_.rows.size());
   const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();

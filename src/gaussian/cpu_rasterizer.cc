@@ -204,6 +204,8 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
 void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView& view) {
   const std::size_t m = visible_;
   projected_.resize(m);
+  // Only the entries of visible rows are written and read.
+  row_record_.resize(model.size());
   const ViewParameters vp = MakeViewParameters(view, options_);
   const int degree = model.sh_degree();
   const int coefficients = model.sh_coefficients();
@@ -219,6 +221,7 @@ void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView&
     const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
     for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
       const std::uint32_t i = order[j];
+      row_record_[i] = static_cast<std::uint32_t>(j);
       // Depth order visits the model's arrays at random: prefetch a few Gaussians ahead, or the
       // loop waits on cache misses (most of its time without this).
       if (j + kPrefetchDistance < end) {
@@ -229,6 +232,7 @@ void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView&
         __builtin_prefetch(&model.log_radius[next]);
         __builtin_prefetch(&model.opacity_logit[next]);
         __builtin_prefetch(&model.sh_dc[3 * next]);
+        __builtin_prefetch(&model.semantic[3 * next]);
         if (coefficients > 1) {
           const float* rest = model.sh_rest.data() + 3 * (coefficients - 1) * next;
           for (int k = 0; k < 3 * (coefficients - 1); k += 16) __builtin_prefetch(rest + k);
@@ -255,10 +259,17 @@ void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView&
       g.log_opacity = static_cast<float>(sg.log_opacity);
       g.depth = static_cast<float>(sg.depth);
       g.model_index = i;
-      double dir[3] = {model.position_x[i] - vp.centre[0], model.position_y[i] - vp.centre[1],
-                       model.position_z[i] - vp.centre[2]};
-      const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-      for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
+      for (int c = 0; c < 3; ++c)
+        g.semantic[c] = model.semantic[3 * static_cast<std::size_t>(i) + c];
+      // The view direction matters from degree 1 on (degree 0's basis is a constant).
+      double dir[3] = {0.0, 0.0, 0.0};
+      if (degree > 0) {
+        dir[0] = model.position_x[i] - vp.centre[0];
+        dir[1] = model.position_y[i] - vp.centre[1];
+        dir[2] = model.position_z[i] - vp.centre[2];
+        const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+        for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
+      }
       double basis[16];
       raster::ShBasis<double>(degree, dir, basis);
       const float* sh_rest =
@@ -328,6 +339,16 @@ void CpuRasterizer::BinTiles() {
   }
 }
 
+void CpuRasterizer::OrderWork() {
+  work_order_.resize(work_size_.size());
+  for (std::size_t u = 0; u < work_order_.size(); ++u) work_order_[u] = static_cast<int>(u);
+  std::sort(work_order_.begin(), work_order_.end(), [this](int lhs, int rhs) {
+    const std::uint32_t a = work_size_[static_cast<std::size_t>(lhs)],
+                        b = work_size_[static_cast<std::size_t>(rhs)];
+    return a != b ? a > b : lhs < rhs;
+  });
+}
+
 void CpuRasterizer::Forward(const GaussianModel& model, const RenderView& view,
                             RenderOutput* output) {
   Run(model, view, nullptr, model.size(), output);
@@ -375,7 +396,6 @@ void CpuRasterizer::Run(const GaussianModel& model, const RenderView& view,
   frame.gaussians = projected_.data();
   frame.tile_begin = tile_begin_.data();
   frame.tile_entries = scratch_.data();
-  frame.semantic = model.semantic.data();
   for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
   raster::ForwardTargets targets;
   for (int c = 0; c < 3; ++c) {
@@ -390,13 +410,18 @@ void CpuRasterizer::Run(const GaussianModel& model, const RenderView& view,
 
   std::uint64_t evaluations = 0, contributions = 0;
   const int tiles = grid_.tile_count();
+  // Each tile writes only its own pixels, so the order the tiles run in changes no result.
+  work_size_.resize(static_cast<std::size_t>(tiles));
+  for (int tile = 0; tile < tiles; ++tile)
+    work_size_[tile] = tile_begin_[tile + 1] - tile_begin_[tile];
+  OrderWork();
 #pragma omp parallel num_threads(threads_) reduction(+ : evaluations, contributions)
   {
     raster::TileWorkspace& workspace = workspaces_[static_cast<std::size_t>(omp_get_thread_num())];
     raster::TileCounters counters;
 #pragma omp for schedule(dynamic, 1)
-    for (int tile = 0; tile < tiles; ++tile) {
-      raster::ForwardTile(frame, tile, &workspace, targets, &counters);
+    for (int unit = 0; unit < tiles; ++unit) {
+      raster::ForwardTile(frame, work_order_[unit], &workspace, targets, &counters);
     }
     evaluations += counters.evaluations;
     contributions += counters.contributions;
@@ -477,7 +502,6 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
   frame.gaussians = projected_.data();
   frame.tile_begin = tile_begin_.data();
   frame.tile_entries = scratch_.data();
-  frame.semantic = model.semantic.data();
   for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
   auto plane = [](const FloatImage& image, int c) -> const float* {
     return image.empty() ? nullptr : image.plane(c);
@@ -494,6 +518,12 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
   const int degree = model.sh_degree();
   const int coefficients = model.sh_coefficients();
   std::uint64_t evaluations = 0;
+  // A band writes only its own slots, so the order the bands run in changes no result.
+  work_size_.assign(static_cast<std::size_t>(bands), 0u);
+  for (int tile = 0; tile < grid_.tile_count(); ++tile) {
+    work_size_[tile / grid_.tiles_x / band_rows] += tile_begin_[tile + 1] - tile_begin_[tile];
+  }
+  OrderWork();
 
 #pragma omp parallel num_threads(threads_) reduction(+ : evaluations)
   {
@@ -502,7 +532,8 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
 #pragma omp for schedule(static)
     for (std::size_t s = 0; s < slots_.size(); ++s) slots_[s] = 0.0f;
 #pragma omp for schedule(dynamic, 1)
-    for (int band = 0; band < bands; ++band) {
+    for (int unit = 0; unit < bands; ++unit) {
+      const int band = work_order_[unit];
       const int ty_end = std::min(grid_.tiles_y, (band + 1) * band_rows);
       for (int ty = band * band_rows; ty < ty_end; ++ty) {
         for (int tx = 0; tx < grid_.tiles_x; ++tx) {
@@ -515,9 +546,30 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
     evaluations += counters.evaluations;
 
     // Chain the screen-space gradients of each visible Gaussian to its parameters; each Gaussian
-    // is written by one iteration, so no two threads touch the same output.
+    // is written by one iteration, so no two threads touch the same output. In model-row order:
+    // the dozen parameter and gradient arrays are then read and written in ascending rows and
+    // only the record and its slots are fetched at random (prefetched a few rows ahead).
+    const std::size_t rows = visible_rows_.size();
 #pragma omp for schedule(static)
-    for (std::size_t j = 0; j < m; ++j) {
+    for (std::size_t r = 0; r < rows; ++r) {
+      if (r + kPrefetchDistance < rows) {
+        const std::uint32_t ahead = row_record_[visible_rows_[r + kPrefetchDistance]];
+        __builtin_prefetch(&projected_[ahead]);
+        __builtin_prefetch(&slot_base_[ahead]);
+        if (r + kPrefetchDistance / 2 < rows) {
+          const std::uint32_t near = row_record_[visible_rows_[r + kPrefetchDistance / 2]];
+          const ProjectedGaussian& record = projected_[near];
+          if (record.row_min <= record.row_max) {
+            const float* slot =
+                slots_.data() +
+                static_cast<std::size_t>(slot_base_[near] + record.row_min / ts / band_rows) *
+                    raster::kSlotFields;
+            __builtin_prefetch(slot);
+            __builtin_prefetch(slot + raster::kSlotFields - 1);
+          }
+        }
+      }
+      const std::size_t j = row_record_[visible_rows_[r]];
       const ProjectedGaussian& g = projected_[j];
       int band_min = 0, band_max = 0;
       if (!band_range(j, &band_min, &band_max)) continue;
@@ -544,10 +596,15 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
                      vp.rotation[6 + c] * d_cam[2];
       }
 
-      // Colour: recompute the unclamped SH value to know where the clamp at 0 was active.
-      double dir[3] = {mu[0] - vp.centre[0], mu[1] - vp.centre[1], mu[2] - vp.centre[2]};
-      const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-      for (double& x : dir) x = norm > 0.0 ? x / norm : 0.0;
+      // Colour: recompute the unclamped SH value to know where the clamp at 0 was active (the
+      // view direction only from degree 1 on, as in ProjectVisible()).
+      double dir[3] = {0.0, 0.0, 0.0};
+      double norm = 0.0;
+      if (degree > 0) {
+        for (int c = 0; c < 3; ++c) dir[c] = mu[c] - vp.centre[c];
+        norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+        for (double& x : dir) x = norm > 0.0 ? x / norm : 0.0;
+      }
       double basis[16];
       raster::ShBasis<double>(degree, dir, basis);
       const float* sh_dc = model.sh_dc.data() + 3 * static_cast<std::size_t>(i);
@@ -592,7 +649,8 @@ void CpuRasterizer::UpdateMemoryStats() {
                                  scratch_.capacity() * sizeof(std::uint32_t) +
                                  tile_begin_.capacity() * sizeof(std::uint32_t) +
                                  chunk_cursor_.capacity() * sizeof(std::uint32_t) +
-                                 visible_rows_.capacity() * sizeof(std::uint32_t);
+                                 visible_rows_.capacity() * sizeof(std::uint32_t) +
+                                 row_record_.capacity() * sizeof(std::uint32_t);
   stats_.backward_working_bytes =
       slot_base_.capacity() * sizeof(std::int32_t) + slots_.capacity() * sizeof(float);
   stats_.per_pixel_working_bytes = final_transmittance_.capacity() * sizeof(float) +

@@ -55,6 +55,8 @@ class CpuRasterizer final : public Rasterizer {
                    std::size_t row_count);
   void ProjectVisible(const GaussianModel& model, const RenderView& view);
   void BinTiles();
+  // Fills work_order_ with 0..work_size_.size()-1 by descending work_size_ (ties by index).
+  void OrderWork();
   void UpdateMemoryStats();
 
   RasterizerOptions options_;
@@ -71,6 +73,7 @@ class CpuRasterizer final : public Rasterizer {
   std::vector<std::uint32_t> chunk_cursor_;        // [threads, tiles] binning counts, then cursors
   std::vector<std::uint32_t> histogram_;           // [threads, 2048] radix histograms
   std::vector<std::uint32_t> visible_rows_;        // [M] model rows of the records, ascending
+  std::vector<std::uint32_t> row_record_;          // [N] record of each visible model row
   std::vector<std::size_t> chunk_visible_;         // [threads + 1] offsets into visible_rows_
   std::vector<float> final_transmittance_;         // [H, W]
   std::vector<std::uint32_t> last_end_;            // [H, W]
@@ -78,6 +81,11 @@ class CpuRasterizer final : public Rasterizer {
   std::vector<std::int32_t> slot_base_;            // [M] first slot of Gaussian j minus its band
   std::vector<float> slots_;                       // [S, 11] screen-space gradients
   std::vector<std::size_t> chunk_slots_;           // [threads + 1] slot offsets of the chunks
+  // Work units (tiles in Forward(), bands in Backward()) by descending tile-entry count, so that
+  // the dynamic schedule hands out the largest first: at coarse levels there are few units (80
+  // tiles, 8 bands at 160x120) and in index order the last large one left a thread idle.
+  std::vector<int> work_order_;
+  std::vector<std::uint32_t> work_size_;
 
   // Identity of the last Forward(), which Backward() must match.
   const GaussianModel* forward_model_ = nullptr;

@@ -96,11 +96,21 @@ void BackwardTile(const FrameView& frame, int tile, int band, const float* final
   alignas(64) float sums[kLaneSums][kLanes];
 
   for (int k = max_end - 1; k >= 0; --k) {
+    // Records kListPrefetch entries ahead, their slot offsets twice as far, and the slots of the
+    // entry whose offset was prefetched last time.
+    if (k >= 2 * kListPrefetch) __builtin_prefetch(slot_base + list[k - 2 * kListPrefetch]);
+    if (k >= kListPrefetch) {
+      const std::uint32_t ahead = list[k - kListPrefetch];
+      PrefetchRecord(frame.gaussians + ahead);
+      const float* ahead_slot =
+          slots + static_cast<std::size_t>(slot_base[ahead] + band) * kSlotFields;
+      __builtin_prefetch(ahead_slot, 1);
+      __builtin_prefetch(ahead_slot + kSlotFields - 1, 1);
+    }
     const std::uint32_t j = list[k];
     const ProjectedGaussian& g = frame.gaussians[j];
-    const float* s = frame.semantic + 3 * static_cast<std::size_t>(g.model_index);
     const float cr = g.colour[0], cg = g.colour[1], cb = g.colour[2], cz = g.depth;
-    const float s0 = s[0], s1 = s[1], s2 = s[2];
+    const float s0 = g.semantic[0], s1 = g.semantic[1], s2 = g.semantic[2];
     const float a = g.a;
     const float min_power = MinPower(g.log_opacity);
     const std::int32_t position = k + 1;
@@ -163,12 +173,15 @@ void BackwardTile(const FrameView& frame, int tile, int band, const float* final
     if (touched == 0) continue;
     contributions += static_cast<std::uint64_t>(touched);
 
-    float total[kLaneSums];
-    for (int f = 0; f < kLaneSums; ++f) {
-      float value = 0.0f;
-      for (int lane = 0; lane < kLanes; ++lane) value += sums[f][lane];
-      total[f] = value;
+    // Lane sums by halving (16 -> 8 -> 4 -> 2 -> 1 per field): vector adds, where a lane-by-lane
+    // sum per field would be 16 dependent scalar adds per field for every (Gaussian, tile) pair.
+    for (int width = kLanes / 2; width > 0; width /= 2) {
+      for (int f = 0; f < kLaneSums; ++f) {
+        for (int lane = 0; lane < width; ++lane) sums[f][lane] += sums[f][lane + width];
+      }
     }
+    float total[kLaneSums];
+    for (int f = 0; f < kLaneSums; ++f) total[f] = sums[f][0];
     float* slot = slots + static_cast<std::size_t>(slot_base[j] + band) * kSlotFields;
     slot[kSlotMeanU] += -2.0f * g.a * total[kSumPowerDu];
     slot[kSlotMeanV] += -2.0f * g.b * total[kSumPowerDv];

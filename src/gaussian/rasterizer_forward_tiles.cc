@@ -56,10 +56,10 @@ void ForwardTile(const FrameView& frame, int tile, TileWorkspace* workspace,
   std::uint64_t contributions = 0;
 
   for (int k = 0; k < list_size && alive_pixels > 0; ++k) {
+    if (k + kListPrefetch < list_size) PrefetchRecord(frame.gaussians + list[k + kListPrefetch]);
     const ProjectedGaussian& g = frame.gaussians[list[k]];
-    const float* s = frame.semantic + 3 * static_cast<std::size_t>(g.model_index);
     const float cr = g.colour[0], cg = g.colour[1], cb = g.colour[2], cz = g.depth;
-    const float s0 = s[0], s1 = s[1], s2 = s[2];
+    const float s0 = g.semantic[0], s1 = g.semantic[1], s2 = g.semantic[2];
     const float a = g.a;
     const float min_power = MinPower(g.log_opacity);
     const std::int32_t position = k + 1;

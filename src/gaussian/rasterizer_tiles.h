@@ -23,13 +23,16 @@ inline constexpr int kLanes = 16;
 inline constexpr int kMaxTileSize = 64;
 
 // One visible Gaussian as the compositing loops read it; stored in depth order, so the per-tile
-// lists (indices into this array, ascending) are depth-sorted by construction. 44 bytes.
+// lists (indices into this array, ascending) are depth-sorted by construction. 56 bytes: the
+// semantic colour is copied in so that the tile loops read one record per Gaussian in list order
+// rather than the model's semantic array at random.
 struct ProjectedGaussian {
   float mean_u, mean_v;  // projected centre (pixels)
   float a, b;            // -1 / (2 sigma_x^2), -1 / (2 sigma_y^2)
   float log_opacity;     // ln(sigmoid(opacity_logit))
   float depth;           // camera z
   float colour[3];       // SH colour at the view direction, clamped at 0
+  float semantic[3];     // the model's semantic colour
   std::uint32_t model_index;
   // Image rows of its pixel rectangle (ScreenExtent), inclusive; row_min > row_max when it
   // covers no pixel. Kept so the tile loops need not recompute the extent per tile.
@@ -63,7 +66,6 @@ struct FrameView {
   const ProjectedGaussian* gaussians = nullptr;  // [M]
   const std::uint32_t* tile_begin = nullptr;     // [tiles + 1] offsets into tile_entries
   const std::uint32_t* tile_entries = nullptr;   // [pairs] indices into gaussians
-  const float* semantic = nullptr;               // the model's [N, 3]
   float background[3] = {0.0f, 0.0f, 0.0f};
 };
 
@@ -155,6 +157,17 @@ inline void PlaceGaussianInTile(const ProjectedGaussian& g, const TileBounds& ti
     placed->du0[block] = static_cast<float>(tile.x0 + block * kLanes) - g.mean_u;
     placed->near_du[block] = NearestLaneDu(placed->du0[block]);
   }
+}
+
+// List entries ahead that the tile loops prefetch: a tile's list visits the depth-ordered records
+// (and, backward, the gradient slots) at a stride of about tiles / (tiles a Gaussian covers), so
+// without this each entry waited on cache misses (a third of the loops' time at 160x120).
+inline constexpr int kListPrefetch = 4;
+
+// Both cache lines a record may straddle.
+inline void PrefetchRecord(const ProjectedGaussian* record) {
+  __builtin_prefetch(record);
+  __builtin_prefetch(reinterpret_cast<const char*>(record) + sizeof(ProjectedGaussian) - 1);
 }
 
 struct TileCounters {

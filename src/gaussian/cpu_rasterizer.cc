@@ -91,42 +91,36 @@ CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(option
   histogram_.resize(static_cast<std::size_t>(threads_) * kRadixBuckets);
 }
 
-// Depth keys of all N Gaussians (culled ones last), radix-sorted with their indices: stable, so
-// equal depths keep index order. A conservative 3-sigma on-screen test culls most off-screen
-// Gaussians here; the exact extent is applied when the records are built.
-void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& view,
-                                const std::uint32_t* rows, std::size_t row_count) {
+// Two passes over the candidate rows in ascending order, one chunk per thread: the depth key of
+// each (a conservative 3-sigma on-screen test culls most off-screen Gaussians), then, behind a
+// prefix over the chunks' visible counts, the records of the visible ones in row order. Reading
+// the model in row order keeps its arrays streaming; the depth order is applied afterwards to
+// the small key arrays (SortRecords) and to the tile lists (BinTiles).
+void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderView& view,
+                                      const std::uint32_t* rows, std::size_t row_count) {
   const std::size_t n = row_count;
-  if (scratch_.size() < 4 * n) scratch_.resize(4 * n);
-  std::uint32_t* const keys_in = scratch_.data();  // [N]
-  std::uint32_t* const values_in = keys_in + n;    // [N]
-  std::uint32_t* const keys_tmp = values_in + n;   // [N]
-  std::uint32_t* const values_tmp = keys_tmp + n;
+  // [n] candidate keys, then [4, n] for the sort: keys, values and their ping-pong copies.
+  if (scratch_.size() < 5 * n) scratch_.resize(5 * n);
+  std::uint32_t* const candidate_keys = scratch_.data();
+  std::uint32_t* const sort_keys = candidate_keys + n;
+  std::uint32_t* const sort_values = sort_keys + n;
+  if (projected_.size() < n) projected_.resize(n);
+  if (tile_rect_.size() < n) tile_rect_.resize(n);
+  if (visible_rows_.size() < n) visible_rows_.resize(n);
   const ViewParameters vp = MakeViewParameters(view, options_);
   // o >= 1/255 <=> logit >= ln(1 / 254).
   const float min_logit = -5.537334267018537f;
   const double width = grid_.width, height = grid_.height;
-  const int threads = threads_;
-  std::uint32_t* counts = histogram_.data();  // [threads, buckets]
-  std::size_t visible = 0;
-  chunk_visible_.assign(static_cast<std::size_t>(threads) + 1, 0);
+  const int degree = model.sh_degree();
+  const int coefficients = model.sh_coefficients();
+  const int ts = grid_.tile_size;
+  chunk_visible_.assign(static_cast<std::size_t>(threads_) + 1, 0);
 
-  // One parallel region: keys of chunk c, then three LSD passes, each a per-chunk histogram, an
-  // exclusive prefix over (bucket, chunk) and a stable scatter of each chunk in order. Chunk c of
-  // bucket b lands after every smaller bucket and after chunks < c of bucket b, so the result is
-  // the serial stable sort's, whatever the thread count. Only the visible prefix matters, but
-  // culled keys must move to the end, so all N keys take part; the three passes leave the result
-  // in the `_out` arrays.
-#pragma omp parallel num_threads(threads) reduction(+ : visible)
+#pragma omp parallel num_threads(threads_)
   {
     const int chunk = omp_get_thread_num();
-    const std::size_t begin = ChunkBegin(n, threads, chunk),
-                      end = ChunkBegin(n, threads, chunk + 1);
-    // Each thread's own copies of the ping-pong pointers, swapped alike after every pass.
-    std::uint32_t *keys = keys_in, *values = values_in, *keys_out = keys_tmp,
-                  *values_out = values_tmp;
-    std::uint32_t* count = counts + static_cast<std::size_t>(chunk) * kRadixBuckets;
-    std::fill(count, count + kRadixBuckets, 0u);
+    const std::size_t begin = ChunkBegin(n, threads_, chunk),
+                      end = ChunkBegin(n, threads_, chunk + 1);
     std::size_t chunk_visible = 0;
     for (std::size_t k = begin; k < end; ++k) {
       const std::size_t i = rows != nullptr ? rows[k] : k;
@@ -146,30 +140,107 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
           ++chunk_visible;
         }
       }
-      keys[k] = key;
-      values[k] = static_cast<std::uint32_t>(i);
-      ++count[key & (kRadixBuckets - 1)];
+      candidate_keys[k] = key;
     }
-    visible += chunk_visible;
-    // The visible rows in ascending order (Backward() lists them as the rows it writes): chunk c
-    // after the chunks before it, before the radix passes overwrite the keys.
     chunk_visible_[static_cast<std::size_t>(chunk) + 1] = chunk_visible;
 #pragma omp barrier
 #pragma omp single
-    {
-      for (int c = 0; c < threads; ++c) chunk_visible_[c + 1] += chunk_visible_[c];
-      visible_rows_.resize(chunk_visible_[static_cast<std::size_t>(threads)]);
-    }  // implicit barrier
-    std::uint32_t* out = visible_rows_.data() + chunk_visible_[static_cast<std::size_t>(chunk)];
+    for (int c = 0; c < threads_; ++c) chunk_visible_[c + 1] += chunk_visible_[c];
+    // implicit barrier
+
+    std::size_t r = chunk_visible_[static_cast<std::size_t>(chunk)];
     for (std::size_t k = begin; k < end; ++k) {
-      if (keys[k] != kCulledKey) *out++ = values[k];
+      if (candidate_keys[k] == kCulledKey) continue;
+      const std::uint32_t i = rows != nullptr ? rows[k] : static_cast<std::uint32_t>(k);
+      visible_rows_[r] = i;
+      sort_keys[r] = candidate_keys[k];
+      sort_values[r] = static_cast<std::uint32_t>(r);
+      tile_rect_[r] = TileRect{1, 0, 1, 0};  // empty unless the record covers a pixel
+      double p[3];
+      ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
+      raster::ScreenGaussian<double> sg;
+      // Radius and log-opacity as every back-end rounds them (rasterizer_math.h); the centre and
+      // the extents stay in double.
+      double radius = 0.0, log_opacity = 0.0;
+      raster::RadiusAndLogOpacity(model.log_radius[i], model.opacity_logit[i], &radius,
+                                  &log_opacity);
+      if (!raster::ProjectGaussian<double>(p, radius, log_opacity, vp.fx, vp.fy, vp.cx, vp.cy,
+                                           vp.near, vp.far, &sg)) {
+        projected_[r++] = EmptyRecord(i);
+        continue;
+      }
+      ProjectedGaussian& g = projected_[r];
+      g.mean_u = static_cast<float>(sg.mean_u);
+      g.mean_v = static_cast<float>(sg.mean_v);
+      g.a = static_cast<float>(sg.a);
+      g.b = static_cast<float>(sg.b);
+      g.log_opacity = static_cast<float>(sg.log_opacity);
+      g.depth = static_cast<float>(sg.depth);
+      g.model_index = i;
+      for (int c = 0; c < 3; ++c) g.semantic[c] = model.semantic[3 * std::size_t{i} + c];
+      // The view direction matters from degree 1 on (degree 0's basis is a constant).
+      double dir[3] = {0.0, 0.0, 0.0};
+      if (degree > 0) {
+        dir[0] = model.position_x[i] - vp.centre[0];
+        dir[1] = model.position_y[i] - vp.centre[1];
+        dir[2] = model.position_z[i] - vp.centre[2];
+        const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+        for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
+      }
+      double basis[16];
+      raster::ShBasis<double>(degree, dir, basis);
+      const float* sh_rest =
+          model.sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
+      for (int c = 0; c < 3; ++c) {
+        const double value = raster::ShColourChannel<double, float>(
+            coefficients, basis, model.sh_dc.data() + 3 * std::size_t{i}, sh_rest, c);
+        g.colour[c] = static_cast<float>(value > 0.0 ? value : 0.0);
+      }
+      PixelRect rect;
+      if (!RecordRect(g, grid_, &rect)) {
+        g.row_min = 1;
+        g.row_max = 0;
+      } else {
+        g.row_min = static_cast<std::uint16_t>(rect.y0);
+        g.row_max = static_cast<std::uint16_t>(rect.y1);
+        tile_rect_[r] = TileRect{
+            static_cast<std::uint16_t>(rect.x0 / ts), static_cast<std::uint16_t>(rect.x1 / ts),
+            static_cast<std::uint16_t>(rect.y0 / ts), static_cast<std::uint16_t>(rect.y1 / ts)};
+      }
+      ++r;
     }
+  }
+  visible_ = chunk_visible_[static_cast<std::size_t>(threads_)];
+  visible_rows_.resize(visible_);
+}
+
+// The M visible records' depth keys radix-sorted with their record indices: stable, so equal
+// depths keep record (= model row) order. One parallel region: three LSD passes, each a per-chunk
+// histogram, an exclusive prefix over (bucket, chunk) and a stable scatter of each chunk in
+// order. Chunk c of bucket b lands after every smaller bucket and after chunks < c of bucket b,
+// so the result is the serial stable sort's, whatever the thread count.
+void CpuRasterizer::SortRecords(std::size_t row_count) {
+  const std::size_t n = visible_;
+  std::uint32_t* const keys_in = scratch_.data() + row_count;  // as ProjectCandidates left them
+  std::uint32_t* const values_in = keys_in + row_count;
+  std::uint32_t* const keys_tmp = values_in + row_count;
+  std::uint32_t* const values_tmp = keys_tmp + row_count;
+  std::uint32_t* counts = histogram_.data();  // [threads, buckets]
+  const int threads = threads_;
+
+#pragma omp parallel num_threads(threads)
+  {
+    const int chunk = omp_get_thread_num();
+    const std::size_t begin = ChunkBegin(n, threads, chunk),
+                      end = ChunkBegin(n, threads, chunk + 1);
+    // Each thread's own copies of the ping-pong pointers, swapped alike after every pass.
+    std::uint32_t *keys = keys_in, *values = values_in, *keys_out = keys_tmp,
+                  *values_out = values_tmp;
+    std::uint32_t* count = counts + static_cast<std::size_t>(chunk) * kRadixBuckets;
     for (int pass = 0; pass < 3; ++pass) {
       const int shift = pass * kRadixBits;
-      if (pass > 0) {
-        std::fill(count, count + kRadixBuckets, 0u);
-        for (std::size_t i = begin; i < end; ++i) ++count[(keys[i] >> shift) & (kRadixBuckets - 1)];
-      }
+      std::fill(count, count + kRadixBuckets, 0u);
+      for (std::size_t i = begin; i < end; ++i) ++count[(keys[i] >> shift) & (kRadixBuckets - 1)];
 #pragma omp barrier
 #pragma omp single
       {
@@ -193,147 +264,61 @@ void CpuRasterizer::SortByDepth(const GaussianModel& model, const RenderView& vi
       std::swap(values, values_out);
     }
   }
-  visible_ = visible;
-  // After three (an odd number of) passes the sorted values sit in values_tmp; move them to the
-  // front of scratch_ so ProjectVisible() reads scratch_[0, M).
-  std::memmove(scratch_.data(), values_tmp, visible_ * sizeof(std::uint32_t));
+  // After three (an odd number of) passes the sorted record indices sit in values_tmp.
+  depth_order_.assign(values_tmp, values_tmp + n);
 }
 
-// Builds the depth-ordered records from the sorted indices in scratch_[0, M) and counts each
-// chunk's tile entries.
-void CpuRasterizer::ProjectVisible(const GaussianModel& model, const RenderView& view) {
-  const std::size_t m = visible_;
-  projected_.resize(m);
-  // Only the entries of visible rows are written and read.
-  row_record_.resize(model.size());
-  const ViewParameters vp = MakeViewParameters(view, options_);
-  const int degree = model.sh_degree();
-  const int coefficients = model.sh_coefficients();
-  const std::size_t tiles = static_cast<std::size_t>(grid_.tile_count());
-  chunk_cursor_.assign(static_cast<std::size_t>(threads_) * tiles, 0u);
-  const std::uint32_t* order = scratch_.data();
-  const int ts = grid_.tile_size;
-
-#pragma omp parallel num_threads(threads_)
-  {
-    const int chunk = omp_get_thread_num();
-    std::uint32_t* counts = chunk_cursor_.data() + static_cast<std::size_t>(chunk) * tiles;
-    const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
-    for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
-      const std::uint32_t i = order[j];
-      row_record_[i] = static_cast<std::uint32_t>(j);
-      // Depth order visits the model's arrays at random: prefetch a few Gaussians ahead, or the
-      // loop waits on cache misses (most of its time without this).
-      if (j + kPrefetchDistance < end) {
-        const std::size_t next = order[j + kPrefetchDistance];
-        __builtin_prefetch(&model.position_x[next]);
-        __builtin_prefetch(&model.position_y[next]);
-        __builtin_prefetch(&model.position_z[next]);
-        __builtin_prefetch(&model.log_radius[next]);
-        __builtin_prefetch(&model.opacity_logit[next]);
-        __builtin_prefetch(&model.sh_dc[3 * next]);
-        __builtin_prefetch(&model.semantic[3 * next]);
-        if (coefficients > 1) {
-          const float* rest = model.sh_rest.data() + 3 * (coefficients - 1) * next;
-          for (int k = 0; k < 3 * (coefficients - 1); k += 16) __builtin_prefetch(rest + k);
-        }
-      }
-      double p[3];
-      ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
-      raster::ScreenGaussian<double> sg;
-      // Radius and log-opacity as every back-end rounds them (rasterizer_math.h); the centre and
-      // the extents stay in double.
-      double radius = 0.0, log_opacity = 0.0;
-      raster::RadiusAndLogOpacity(model.log_radius[i], model.opacity_logit[i], &radius,
-                                  &log_opacity);
-      if (!raster::ProjectGaussian<double>(p, radius, log_opacity, vp.fx, vp.fy, vp.cx, vp.cy,
-                                           vp.near, vp.far, &sg)) {
-        projected_[j] = EmptyRecord(i);
-        continue;
-      }
-      ProjectedGaussian& g = projected_[j];
-      g.mean_u = static_cast<float>(sg.mean_u);
-      g.mean_v = static_cast<float>(sg.mean_v);
-      g.a = static_cast<float>(sg.a);
-      g.b = static_cast<float>(sg.b);
-      g.log_opacity = static_cast<float>(sg.log_opacity);
-      g.depth = static_cast<float>(sg.depth);
-      g.model_index = i;
-      for (int c = 0; c < 3; ++c)
-        g.semantic[c] = model.semantic[3 * static_cast<std::size_t>(i) + c];
-      // The view direction matters from degree 1 on (degree 0's basis is a constant).
-      double dir[3] = {0.0, 0.0, 0.0};
-      if (degree > 0) {
-        dir[0] = model.position_x[i] - vp.centre[0];
-        dir[1] = model.position_y[i] - vp.centre[1];
-        dir[2] = model.position_z[i] - vp.centre[2];
-        const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-        for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
-      }
-      double basis[16];
-      raster::ShBasis<double>(degree, dir, basis);
-      const float* sh_rest =
-          model.sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
-      for (int c = 0; c < 3; ++c) {
-        const double value = raster::ShColourChannel<double, float>(
-            coefficients, basis, model.sh_dc.data() + 3 * static_cast<std::size_t>(i), sh_rest, c);
-        g.colour[c] = static_cast<float>(value > 0.0 ? value : 0.0);
-      }
-      PixelRect rect;
-      if (!RecordRect(g, grid_, &rect)) {
-        g.row_min = 1;
-        g.row_max = 0;
-        continue;
-      }
-      g.row_min = static_cast<std::uint16_t>(rect.y0);
-      g.row_max = static_cast<std::uint16_t>(rect.y1);
-      for (int ty = rect.y0 / ts; ty <= rect.y1 / ts; ++ty) {
-        for (int tx = rect.x0 / ts; tx <= rect.x1 / ts; ++tx) ++counts[ty * grid_.tiles_x + tx];
-      }
-    }
-  }
-}
-
-// Per-tile lists in depth order: tile t holds chunk 0's entries, then chunk 1's, ..., each in
-// ascending record index, i.e. ascending depth.
+// Per-tile lists of record indices in depth order: chunk c of the depth order counts its entries
+// per tile, an exclusive prefix over (tile, chunk) gives each chunk its cursors, and the chunks
+// scatter, so tile t holds chunk 0's entries, then chunk 1's, ..., each in depth order.
 void CpuRasterizer::BinTiles() {
   const std::size_t tiles = static_cast<std::size_t>(grid_.tile_count());
+  chunk_cursor_.assign(static_cast<std::size_t>(threads_) * tiles, 0u);
   tile_begin_.resize(tiles + 1);
-  std::uint32_t offset = 0;
-  for (std::size_t t = 0; t < tiles; ++t) {
-    tile_begin_[t] = offset;
-    for (int c = 0; c < threads_; ++c) {
-      std::uint32_t& cursor = chunk_cursor_[static_cast<std::size_t>(c) * tiles + t];
-      const std::uint32_t count = cursor;
-      cursor = offset;
-      offset += count;
-    }
-  }
-  tile_begin_[tiles] = offset;
-  pairs_ = offset;
-  if (scratch_.size() < pairs_) scratch_.resize(pairs_);
-  std::uint32_t* entries = scratch_.data();
   const std::size_t m = visible_;
-  const int ts = grid_.tile_size;
+  const std::uint32_t* order = depth_order_.data();
+  const int tiles_x = grid_.tiles_x;
 
 #pragma omp parallel num_threads(threads_)
   {
     const int chunk = omp_get_thread_num();
     std::uint32_t* cursor = chunk_cursor_.data() + static_cast<std::size_t>(chunk) * tiles;
-    const std::size_t end = ChunkBegin(m, threads_, chunk + 1);
-    for (std::size_t j = ChunkBegin(m, threads_, chunk); j < end; ++j) {
-      // The rows are stored (row_min > row_max for an empty record); the columns are the ones
-      // ProjectVisible() counted: the same RecordRect() of the same record.
-      const ProjectedGaussian& g = projected_[j];
-      if (g.row_min > g.row_max) continue;
-      PixelRect rect;
-      RecordRect(g, grid_, &rect);
-      const int tx0 = rect.x0 / ts, tx1 = rect.x1 / ts;
-      const int ty1 = g.row_max / ts;
-      for (int ty = g.row_min / ts; ty <= ty1; ++ty) {
-        std::uint32_t* row_cursor = cursor + ty * grid_.tiles_x;
-        for (int tx = tx0; tx <= tx1; ++tx)
-          entries[row_cursor[tx]++] = static_cast<std::uint32_t>(j);
+    const std::size_t begin = ChunkBegin(m, threads_, chunk),
+                      end = ChunkBegin(m, threads_, chunk + 1);
+    for (std::size_t j = begin; j < end; ++j) {
+      if (j + kPrefetchDistance < end)
+        __builtin_prefetch(&tile_rect_[order[j + kPrefetchDistance]]);
+      const TileRect& rect = tile_rect_[order[j]];
+      for (int ty = rect.y0; ty <= rect.y1; ++ty) {
+        for (int tx = rect.x0; tx <= rect.x1; ++tx) ++cursor[ty * tiles_x + tx];
+      }
+    }
+#pragma omp barrier
+#pragma omp single
+    {
+      std::uint32_t offset = 0;
+      for (std::size_t t = 0; t < tiles; ++t) {
+        tile_begin_[t] = offset;
+        for (int c = 0; c < threads_; ++c) {
+          std::uint32_t& cell = chunk_cursor_[static_cast<std::size_t>(c) * tiles + t];
+          const std::uint32_t count = cell;
+          cell = offset;
+          offset += count;
+        }
+      }
+      tile_begin_[tiles] = offset;
+      pairs_ = offset;
+      if (entries_.size() < pairs_) entries_.resize(pairs_);
+    }  // implicit barrier
+    std::uint32_t* entries = entries_.data();
+    for (std::size_t j = begin; j < end; ++j) {
+      if (j + kPrefetchDistance < end)
+        __builtin_prefetch(&tile_rect_[order[j + kPrefetchDistance]]);
+      const std::uint32_t record = order[j];
+      const TileRect& rect = tile_rect_[record];
+      for (int ty = rect.y0; ty <= rect.y1; ++ty) {
+        std::uint32_t* row_cursor = cursor + ty * tiles_x;
+        for (int tx = rect.x0; tx <= rect.x1; ++tx) entries[row_cursor[tx]++] = record;
       }
     }
   }
@@ -377,8 +362,8 @@ void CpuRasterizer::Run(const GaussianModel& model, const RenderView& view,
   grid_.tiles_x = (width + options_.tile_size - 1) / options_.tile_size;
   grid_.tiles_y = (height + options_.tile_size - 1) / options_.tile_size;
 
-  SortByDepth(model, view, rows, count);
-  ProjectVisible(model, view);
+  ProjectCandidates(model, view, rows, count);
+  SortRecords(count);
   BinTiles();
 
   // Every tile writes every one of its pixels, and the tiles cover the image, so the outputs are
@@ -395,7 +380,7 @@ void CpuRasterizer::Run(const GaussianModel& model, const RenderView& view,
   frame.grid = grid_;
   frame.gaussians = projected_.data();
   frame.tile_begin = tile_begin_.data();
-  frame.tile_entries = scratch_.data();
+  frame.tile_entries = entries_.data();
   for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
   raster::ForwardTargets targets;
   for (int c = 0; c < 3; ++c) {
@@ -501,7 +486,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
   frame.grid = grid_;
   frame.gaussians = projected_.data();
   frame.tile_begin = tile_begin_.data();
-  frame.tile_entries = scratch_.data();
+  frame.tile_entries = entries_.data();
   for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
   auto plane = [](const FloatImage& image, int c) -> const float* {
     return image.empty() ? nullptr : image.plane(c);
@@ -546,30 +531,11 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
     evaluations += counters.evaluations;
 
     // Chain the screen-space gradients of each visible Gaussian to its parameters; each Gaussian
-    // is written by one iteration, so no two threads touch the same output. In model-row order:
-    // the dozen parameter and gradient arrays are then read and written in ascending rows and
-    // only the record and its slots are fetched at random (prefetched a few rows ahead).
-    const std::size_t rows = visible_rows_.size();
+    // is written by one iteration, so no two threads touch the same output. The records are in
+    // model-row order, so the parameter and gradient arrays, the records and their slots are all
+    // read and written in ascending order.
 #pragma omp for schedule(static)
-    for (std::size_t r = 0; r < rows; ++r) {
-      if (r + kPrefetchDistance < rows) {
-        const std::uint32_t ahead = row_record_[visible_rows_[r + kPrefetchDistance]];
-        __builtin_prefetch(&projected_[ahead]);
-        __builtin_prefetch(&slot_base_[ahead]);
-        if (r + kPrefetchDistance / 2 < rows) {
-          const std::uint32_t near = row_record_[visible_rows_[r + kPrefetchDistance / 2]];
-          const ProjectedGaussian& record = projected_[near];
-          if (record.row_min <= record.row_max) {
-            const float* slot =
-                slots_.data() +
-                static_cast<std::size_t>(slot_base_[near] + record.row_min / ts / band_rows) *
-                    raster::kSlotFields;
-            __builtin_prefetch(slot);
-            __builtin_prefetch(slot + raster::kSlotFields - 1);
-          }
-        }
-      }
-      const std::size_t j = row_record_[visible_rows_[r]];
+    for (std::size_t j = 0; j < m; ++j) {
       const ProjectedGaussian& g = projected_[j];
       int band_min = 0, band_max = 0;
       if (!band_range(j, &band_min, &band_max)) continue;
@@ -597,7 +563,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
       }
 
       // Colour: recompute the unclamped SH value to know where the clamp at 0 was active (the
-      // view direction only from degree 1 on, as in ProjectVisible()).
+      // view direction only from degree 1 on, as in ProjectCandidates()).
       double dir[3] = {0.0, 0.0, 0.0};
       double norm = 0.0;
       if (degree > 0) {
@@ -645,12 +611,12 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
 }
 
 void CpuRasterizer::UpdateMemoryStats() {
-  stats_.forward_working_bytes = projected_.capacity() * sizeof(ProjectedGaussian) +
-                                 scratch_.capacity() * sizeof(std::uint32_t) +
-                                 tile_begin_.capacity() * sizeof(std::uint32_t) +
-                                 chunk_cursor_.capacity() * sizeof(std::uint32_t) +
-                                 visible_rows_.capacity() * sizeof(std::uint32_t) +
-                                 row_record_.capacity() * sizeof(std::uint32_t);
+  stats_.forward_working_bytes =
+      projected_.capacity() * sizeof(ProjectedGaussian) +
+      scratch_.capacity() * sizeof(std::uint32_t) + tile_begin_.capacity() * sizeof(std::uint32_t) +
+      chunk_cursor_.capacity() * sizeof(std::uint32_t) +
+      visible_rows_.capacity() * sizeof(std::uint32_t) + tile_rect_.capacity() * sizeof(TileRect) +
+      depth_order_.capacity() * sizeof(std::uint32_t) + entries_.capacity() * sizeof(std::uint32_t);
   stats_.backward_working_bytes =
       slot_base_.capacity() * sizeof(std::int32_t) + slots_.capacity() * sizeof(float);
   stats_.per_pixel_working_bytes = final_transmittance_.capacity() * sizeof(float) +

@@ -20,9 +20,10 @@
 // Gradients are exact for this rule (zero through alpha where the 0.99 clamp is active).
 //
 // Work layout: the Gaussians (all, or the candidate rows ForwardCandidates() is given) are
-// depth-sorted once (radix sort of z), stored in that order as 44-byte
-// records, and binned into per-tile lists in that order (so the lists are sorted). The forward pass
-// runs OpenMP over tiles (dynamic schedule); the backward pass over bands of tile rows (dynamic),
+// projected in model-row order into 56-byte records (the model's arrays stream), their depth keys
+// radix-sorted once, and the records binned into per-tile lists in depth order (so the lists are
+// sorted). The forward pass runs OpenMP over tiles (dynamic schedule, largest first); the
+// backward pass over bands of tile rows (dynamic, largest first),
 // accumulating screen-space gradients into one slot per (Gaussian, band) it touches, then merges
 // each Gaussian's slots in band order. No atomics; results do not depend on the thread count.
 
@@ -51,9 +52,12 @@ class CpuRasterizer final : public Rasterizer {
   // `rows` [count] ascending, or null for every row of the model.
   void Run(const GaussianModel& model, const RenderView& view, const std::uint32_t* rows,
            std::size_t count, RenderOutput* output);
-  void SortByDepth(const GaussianModel& model, const RenderView& view, const std::uint32_t* rows,
-                   std::size_t row_count);
-  void ProjectVisible(const GaussianModel& model, const RenderView& view);
+  // The visible candidates' records (in row order), depth keys and tile rectangles.
+  void ProjectCandidates(const GaussianModel& model, const RenderView& view,
+                         const std::uint32_t* rows, std::size_t row_count);
+  // depth_order_: the records by depth (ties by record index).
+  void SortRecords(std::size_t row_count);
+  // tile_begin_ and entries_: per-tile lists of records in depth order.
   void BinTiles();
   // Fills work_order_ with 0..work_size_.size()-1 by descending work_size_ (ties by index).
   void OrderWork();
@@ -65,15 +69,21 @@ class CpuRasterizer final : public Rasterizer {
   std::size_t visible_ = 0;  // M
   std::size_t pairs_ = 0;
 
-  std::vector<raster::ProjectedGaussian> projected_;  // [M] in depth order
-  // Radix-sort keys and values [4, N] (keys, values, and their ping-pong copies); once the
-  // records are built, the same memory holds the tile entries [pairs].
+  // A record's tiles, inclusive (x0 > x1 when it covers no pixel).
+  struct TileRect {
+    std::uint16_t x0, x1, y0, y1;
+  };
+
+  std::vector<raster::ProjectedGaussian> projected_;  // [M] in model-row order
+  std::vector<TileRect> tile_rect_;                   // [M]
+  // [5, N]: candidate keys, then the radix sort's keys and values and their ping-pong copies.
   std::vector<std::uint32_t> scratch_;
+  std::vector<std::uint32_t> depth_order_;         // [M] record indices by depth
+  std::vector<std::uint32_t> entries_;             // [pairs] the tile lists' record indices
   std::vector<std::uint32_t> tile_begin_;          // [tiles + 1]
   std::vector<std::uint32_t> chunk_cursor_;        // [threads, tiles] binning counts, then cursors
   std::vector<std::uint32_t> histogram_;           // [threads, 2048] radix histograms
   std::vector<std::uint32_t> visible_rows_;        // [M] model rows of the records, ascending
-  std::vector<std::uint32_t> row_record_;          // [N] record of each visible model row
   std::vector<std::size_t> chunk_visible_;         // [threads + 1] offsets into visible_rows_
   std::vector<float> final_transmittance_;         // [H, W]
   std::vector<std::uint32_t> last_end_;            // [H, W]

@@ -99,11 +99,12 @@ CpuRasterizer::CpuRasterizer(const RasterizerOptions& options) : options_(option
 void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderView& view,
                                       const std::uint32_t* rows, std::size_t row_count) {
   const std::size_t n = row_count;
-  // [n] candidate keys, then [4, n] for the sort: keys, values and their ping-pong copies.
-  if (scratch_.size() < 5 * n) scratch_.resize(5 * n);
-  std::uint32_t* const candidate_keys = scratch_.data();
-  std::uint32_t* const sort_keys = candidate_keys + n;
+  // [4, n] for the sort: keys, values and their ping-pong copies; until the sort starts, the
+  // candidates' keys live in the first copy.
+  if (scratch_.size() < 4 * n) scratch_.resize(4 * n);
+  std::uint32_t* const sort_keys = scratch_.data();
   std::uint32_t* const sort_values = sort_keys + n;
+  std::uint32_t* const candidate_keys = sort_values + n;
   if (projected_.size() < n) projected_.resize(n);
   if (tile_rect_.size() < n) tile_rect_.resize(n);
   if (visible_rows_.size() < n) visible_rows_.resize(n);
@@ -221,7 +222,7 @@ void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderVi
 // so the result is the serial stable sort's, whatever the thread count.
 void CpuRasterizer::SortRecords(std::size_t row_count) {
   const std::size_t n = visible_;
-  std::uint32_t* const keys_in = scratch_.data() + row_count;  // as ProjectCandidates left them
+  std::uint32_t* const keys_in = scratch_.data();  // as ProjectCandidates left them
   std::uint32_t* const values_in = keys_in + row_count;
   std::uint32_t* const keys_tmp = values_in + row_count;
   std::uint32_t* const values_tmp = keys_tmp + row_count;
@@ -308,9 +309,10 @@ void CpuRasterizer::BinTiles() {
       }
       tile_begin_[tiles] = offset;
       pairs_ = offset;
-      if (entries_.size() < pairs_) entries_.resize(pairs_);
+      // The sort's buffers are free again (its result is in depth_order_).
+      if (scratch_.size() < pairs_) scratch_.resize(pairs_);
     }  // implicit barrier
-    std::uint32_t* entries = entries_.data();
+    std::uint32_t* entries = scratch_.data();
     for (std::size_t j = begin; j < end; ++j) {
       if (j + kPrefetchDistance < end)
         __builtin_prefetch(&tile_rect_[order[j + kPrefetchDistance]]);
@@ -380,7 +382,7 @@ void CpuRasterizer::Run(const GaussianModel& model, const RenderView& view,
   frame.grid = grid_;
   frame.gaussians = projected_.data();
   frame.tile_begin = tile_begin_.data();
-  frame.tile_entries = entries_.data();
+  frame.tile_entries = scratch_.data();
   for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
   raster::ForwardTargets targets;
   for (int c = 0; c < 3; ++c) {
@@ -486,7 +488,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
   frame.grid = grid_;
   frame.gaussians = projected_.data();
   frame.tile_begin = tile_begin_.data();
-  frame.tile_entries = entries_.data();
+  frame.tile_entries = scratch_.data();
   for (int c = 0; c < 3; ++c) frame.background[c] = options_.background[c];
   auto plane = [](const FloatImage& image, int c) -> const float* {
     return image.empty() ? nullptr : image.plane(c);
@@ -616,7 +618,7 @@ void CpuRasterizer::UpdateMemoryStats() {
       scratch_.capacity() * sizeof(std::uint32_t) + tile_begin_.capacity() * sizeof(std::uint32_t) +
       chunk_cursor_.capacity() * sizeof(std::uint32_t) +
       visible_rows_.capacity() * sizeof(std::uint32_t) + tile_rect_.capacity() * sizeof(TileRect) +
-      depth_order_.capacity() * sizeof(std::uint32_t) + entries_.capacity() * sizeof(std::uint32_t);
+      depth_order_.capacity() * sizeof(std::uint32_t);
   stats_.backward_working_bytes =
       slot_base_.capacity() * sizeof(std::int32_t) + slots_.capacity() * sizeof(float);
   stats_.per_pixel_working_bytes = final_transmittance_.capacity() * sizeof(float) +

@@ -57,7 +57,7 @@ class CpuRasterizer final : public Rasterizer {
                          const std::uint32_t* rows, std::size_t row_count);
   // depth_order_: the records by depth (ties by record index).
   void SortRecords(std::size_t row_count);
-  // tile_begin_ and entries_: per-tile lists of records in depth order.
+  // tile_begin_ and the tile entries (in scratch_): per-tile lists of records in depth order.
   void BinTiles();
   // Fills work_order_ with 0..work_size_.size()-1 by descending work_size_ (ties by index).
   void OrderWork();
@@ -76,10 +76,10 @@ class CpuRasterizer final : public Rasterizer {
 
   std::vector<raster::ProjectedGaussian> projected_;  // [M] in model-row order
   std::vector<TileRect> tile_rect_;                   // [M]
-  // [5, N]: candidate keys, then the radix sort's keys and values and their ping-pong copies.
+  // [4, N]: the radix sort's keys and values and their ping-pong copies (the candidates' keys
+  // before it); after it, the tile lists' record indices [pairs].
   std::vector<std::uint32_t> scratch_;
   std::vector<std::uint32_t> depth_order_;         // [M] record indices by depth
-  std::vector<std::uint32_t> entries_;             // [pairs] the tile lists' record indices
   std::vector<std::uint32_t> tile_begin_;          // [tiles + 1]
   std::vector<std::uint32_t> chunk_cursor_;        // [threads, tiles] binning counts, then cursors
   std::vector<std::uint32_t> histogram_;           // [threads, 2048] radix histograms

@@ -42,6 +42,8 @@ find_package(CLI11 REQUIRED)
 find_package(OpenImageIO REQUIRED)
 find_package(Ceres 2 REQUIRED)
 find_package(Threads REQUIRED)
+# GLM (header-only): the rasterizer maths both back-ends share (src/gaussian/rasterizer_math.h).
+find_package(glm CONFIG REQUIRED)
 # cpp-httplib (Debian's libcpp-httplib-dev), the viewer's HTTP server: its pkg-config file carries
 # the defines (OpenSSL, zlib, brotli) its compiled library was built with, which the header needs.
 find_package(PkgConfig REQUIRED)

@@ -23,7 +23,7 @@ done
 
 packages=(
   build-essential cmake ninja-build ccache pkg-config git
-  libeigen3-dev
+  libeigen3-dev libglm-dev
   libopencv-dev
   libceres-dev libsuitesparse-dev
   libyaml-cpp-dev

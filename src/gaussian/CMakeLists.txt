@@ -9,7 +9,7 @@ rgbds_library(rgbds_gaussian
     gaussian_mapping_thread.cc
     gaussian_mapper.cc gaussian_mapper_densify.cc gaussian_mapper_state.cc gaussian_map_io.cc
     view_culler.cc
-  PUBLIC_DEPS rgbds_core rgbds_io
+  PUBLIC_DEPS rgbds_core rgbds_io glm::glm
   PRIVATE_DEPS OpenMP::OpenMP_CXX)
 # The rasterizer's compositing loops: without -fno-trapping-math GCC will not if-convert their
 # masked float compares and leaves them scalar. It changes no result (no FP-exception reliance).

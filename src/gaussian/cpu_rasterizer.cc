@@ -10,6 +10,7 @@
 #include "rasterizer_checks.h"
 #include "rasterizer_math.h"
 #include "rgbds/core/error.h"
+#include "view_geometry.h"
 
 namespace rgbds {
 namespace {
@@ -24,39 +25,17 @@ constexpr int kRadixBuckets = 1 << kRadixBits;
 // Gaussians ahead that the depth-ordered projection loop prefetches.
 constexpr std::size_t kPrefetchDistance = 12;
 
-// The view in double: rotation (row-major), translation, intrinsics, camera centre in the world.
-struct ViewParameters {
-  double rotation[9];
-  double translation[3];
-  double centre[3];
-  double fx, fy, cx, cy;
-  double near, far;
-};
+using View = raster::ViewGeometry<double>;
+using Vec3d = raster::Vec3<double>;
 
-ViewParameters MakeViewParameters(const RenderView& view, const RasterizerOptions& options) {
-  ViewParameters p;
-  const Eigen::Matrix3d rotation = view.T_cam_world.rotation();
-  const Eigen::Vector3d translation = view.T_cam_world.translation();
-  const Eigen::Vector3d centre = -rotation.transpose() * translation;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) p.rotation[3 * r + c] = rotation(r, c);
-    p.translation[r] = translation[r];
-    p.centre[r] = centre[r];
-  }
-  p.fx = view.camera.fx();
-  p.fy = view.camera.fy();
-  p.cx = view.camera.cx();
-  p.cy = view.camera.cy();
-  p.near = options.near;
-  p.far = options.far;
-  return p;
+Vec3d PositionOf(const GaussianModel& model, std::size_t i) {
+  return Vec3d(model.position_x[i], model.position_y[i], model.position_z[i]);
 }
 
-void ToCamera(const ViewParameters& view, double x, double y, double z, double p_cam[3]) {
-  for (int r = 0; r < 3; ++r) {
-    p_cam[r] = view.rotation[3 * r] * x + view.rotation[3 * r + 1] * y +
-               view.rotation[3 * r + 2] * z + view.translation[r];
-  }
+raster::ShRow<float> ShRowOf(const GaussianModel& model, std::size_t i) {
+  const std::size_t rest = static_cast<std::size_t>(model.sh_coefficients() - 1);
+  return raster::ShRow<float>{model.sh_degree(), model.sh_dc.data() + 3 * i,
+                              model.sh_rest.data() + 3 * rest * i};
 }
 
 // The pixel rectangle of a stored record (false for an empty record); the forward binning, the
@@ -100,7 +79,7 @@ void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderVi
                                       const std::uint32_t* rows, std::size_t row_count) {
   const std::size_t n = row_count;
   // [4, n] for the sort: keys, values and their ping-pong copies; until the sort starts, the
-  // candidates' keys live in the first copy.
+  // candidates' keys live in the keys' copy.
   if (scratch_.size() < 4 * n) scratch_.resize(4 * n);
   std::uint32_t* const sort_keys = scratch_.data();
   std::uint32_t* const sort_values = sort_keys + n;
@@ -108,12 +87,10 @@ void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderVi
   if (projected_.size() < n) projected_.resize(n);
   if (tile_rect_.size() < n) tile_rect_.resize(n);
   if (visible_rows_.size() < n) visible_rows_.resize(n);
-  const ViewParameters vp = MakeViewParameters(view, options_);
+  const View vp = raster::MakeViewGeometry(view, options_);
   // o >= 1/255 <=> logit >= ln(1 / 254).
   const float min_logit = -5.537334267018537f;
   const double width = grid_.width, height = grid_.height;
-  const int degree = model.sh_degree();
-  const int coefficients = model.sh_coefficients();
   const int ts = grid_.tile_size;
   chunk_visible_.assign(static_cast<std::size_t>(threads_) + 1, 0);
 
@@ -125,18 +102,17 @@ void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderVi
     std::size_t chunk_visible = 0;
     for (std::size_t k = begin; k < end; ++k) {
       const std::size_t i = rows != nullptr ? rows[k] : k;
-      double p[3];
-      ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
+      const Vec3d p = raster::ToCamera(vp, PositionOf(model, i));
       std::uint32_t key = kCulledKey;
-      if (p[2] > vp.near && p[2] < vp.far && model.opacity_logit[i] >= min_logit) {
-        const double inv_z = 1.0 / p[2];
-        const double u = vp.fx * p[0] * inv_z + vp.cx, v = vp.fy * p[1] * inv_z + vp.cy;
+      if (p.z > vp.near && p.z < vp.far && model.opacity_logit[i] >= min_logit) {
+        const double inv_z = 1.0 / p.z;
+        const double u = vp.fx * p.x * inv_z + vp.cx, v = vp.fy * p.y * inv_z + vp.cy;
         // Conservative (3.01 sigma + 1 px against the exact 3.003 sigma + 1e-3 px): float exp's
         // 1e-7 relative error cannot cull a Gaussian the exact extent keeps.
         const double extent = 3.01 * std::exp(model.log_radius[i]) * inv_z;
         const double ex = vp.fx * extent + 1.0, ey = vp.fy * extent + 1.0;
         if (u + ex >= 0.0 && u - ex <= width - 1.0 && v + ey >= 0.0 && v - ey <= height - 1.0) {
-          const float z = static_cast<float>(p[2]);
+          const float z = static_cast<float>(p.z);
           std::memcpy(&key, &z, sizeof(key));  // positive floats order like their bits
           ++chunk_visible;
         }
@@ -157,16 +133,15 @@ void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderVi
       sort_keys[r] = candidate_keys[k];
       sort_values[r] = static_cast<std::uint32_t>(r);
       tile_rect_[r] = TileRect{1, 0, 1, 0};  // empty unless the record covers a pixel
-      double p[3];
-      ToCamera(vp, model.position_x[i], model.position_y[i], model.position_z[i], p);
+      const Vec3d mu = PositionOf(model, i);
       raster::ScreenGaussian<double> sg;
       // Radius and log-opacity as every back-end rounds them (rasterizer_math.h); the centre and
       // the extents stay in double.
       double radius = 0.0, log_opacity = 0.0;
       raster::RadiusAndLogOpacity(model.log_radius[i], model.opacity_logit[i], &radius,
                                   &log_opacity);
-      if (!raster::ProjectGaussian<double>(p, radius, log_opacity, vp.fx, vp.fy, vp.cx, vp.cy,
-                                           vp.near, vp.far, &sg)) {
+      if (!raster::ProjectGaussian<double>(vp, raster::ToCamera(vp, mu), radius, log_opacity,
+                                           &sg)) {
         projected_[r++] = EmptyRecord(i);
         continue;
       }
@@ -178,24 +153,10 @@ void CpuRasterizer::ProjectCandidates(const GaussianModel& model, const RenderVi
       g.log_opacity = static_cast<float>(sg.log_opacity);
       g.depth = static_cast<float>(sg.depth);
       g.model_index = i;
-      for (int c = 0; c < 3; ++c) g.semantic[c] = model.semantic[3 * std::size_t{i} + c];
-      // The view direction matters from degree 1 on (degree 0's basis is a constant).
-      double dir[3] = {0.0, 0.0, 0.0};
-      if (degree > 0) {
-        dir[0] = model.position_x[i] - vp.centre[0];
-        dir[1] = model.position_y[i] - vp.centre[1];
-        dir[2] = model.position_z[i] - vp.centre[2];
-        const double norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-        for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
-      }
-      double basis[16];
-      raster::ShBasis<double>(degree, dir, basis);
-      const float* sh_rest =
-          model.sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
+      const Vec3d colour = raster::ShadeColour<double, float>(vp, mu, ShRowOf(model, i));
       for (int c = 0; c < 3; ++c) {
-        const double value = raster::ShColourChannel<double, float>(
-            coefficients, basis, model.sh_dc.data() + 3 * std::size_t{i}, sh_rest, c);
-        g.colour[c] = static_cast<float>(value > 0.0 ? value : 0.0);
+        g.colour[c] = static_cast<float>(colour[c]);
+        g.semantic[c] = model.semantic[3 * std::size_t{i} + c];
       }
       PixelRect rect;
       if (!RecordRect(g, grid_, &rect)) {
@@ -501,8 +462,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
   planes.depth = plane(output_gradients.depth, 0);
   planes.alpha = plane(output_gradients.alpha, 0);
 
-  const ViewParameters vp = MakeViewParameters(view, options_);
-  const int degree = model.sh_degree();
+  const View vp = raster::MakeViewGeometry(view, options_);
   const int coefficients = model.sh_coefficients();
   std::uint64_t evaluations = 0;
   // A band writes only its own slots, so the order the bands run in changes no result.
@@ -548,63 +508,29 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
         for (int f = 0; f < raster::kSlotFields; ++f) d[f] += slot[f];
       }
       const std::uint32_t i = g.model_index;
-      const double mu[3] = {model.position_x[i], model.position_y[i], model.position_z[i]};
-      double p[3];
-      ToCamera(vp, mu[0], mu[1], mu[2], p);
-      const double inv_z = 1.0 / p[2];
-      const double d_u = d[raster::kSlotMeanU], d_v = d[raster::kSlotMeanV];
-      const double d_log_scale = d[raster::kSlotLogScale];
-      // u = fx x / z + cx, v = fy y / z + cy, log(r / z), and z itself (depth output).
-      const double d_cam[3] = {d_u * vp.fx * inv_z, d_v * vp.fy * inv_z,
-                               d[raster::kSlotDepth] - d_log_scale * inv_z -
-                                   (d_u * vp.fx * p[0] + d_v * vp.fy * p[1]) * inv_z * inv_z};
-      double d_world[3];
+      raster::ScreenGradient<double> screen;
+      screen.mean_u = d[raster::kSlotMeanU];
+      screen.mean_v = d[raster::kSlotMeanV];
+      screen.log_scale = d[raster::kSlotLogScale];
+      screen.log_opacity = d[raster::kSlotLogOpacity];
+      screen.depth = d[raster::kSlotDepth];
       for (int c = 0; c < 3; ++c) {
-        d_world[c] = vp.rotation[c] * d_cam[0] + vp.rotation[3 + c] * d_cam[1] +
-                     vp.rotation[6 + c] * d_cam[2];
+        screen.colour[c] = d[raster::kSlotColour + c];
+        screen.semantic[c] = d[raster::kSlotSemantic + c];
       }
-
-      // Colour: recompute the unclamped SH value to know where the clamp at 0 was active (the
-      // view direction only from degree 1 on, as in ProjectCandidates()).
-      double dir[3] = {0.0, 0.0, 0.0};
-      double norm = 0.0;
-      if (degree > 0) {
-        for (int c = 0; c < 3; ++c) dir[c] = mu[c] - vp.centre[c];
-        norm = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-        for (double& x : dir) x = norm > 0.0 ? x / norm : 0.0;
-      }
-      double basis[16];
-      raster::ShBasis<double>(degree, dir, basis);
-      const float* sh_dc = model.sh_dc.data() + 3 * static_cast<std::size_t>(i);
-      const float* sh_rest =
-          model.sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
       float* d_sh_rest =
           gradients->sh_rest.data() + 3 * static_cast<std::size_t>(coefficients - 1) * i;
-      double basis_weight[16] = {};
+      const raster::ParameterGradient<double> chained = raster::ChainToParameters<double, float>(
+          vp, PositionOf(model, i), model.opacity_logit[i], ShRowOf(model, i), screen, d_sh_rest);
+      gradients->position_x[i] += static_cast<float>(chained.position.x);
+      gradients->position_y[i] += static_cast<float>(chained.position.y);
+      gradients->position_z[i] += static_cast<float>(chained.position.z);
+      gradients->log_radius[i] += static_cast<float>(chained.log_radius);
+      gradients->opacity_logit[i] += static_cast<float>(chained.opacity_logit);
       for (int c = 0; c < 3; ++c) {
-        const double value =
-            raster::ShColourChannel<double, float>(coefficients, basis, sh_dc, sh_rest, c);
-        const double d_colour = value < 0.0 ? 0.0 : d[raster::kSlotColour + c];
-        gradients->sh_dc[3 * i + c] += static_cast<float>(basis[0] * d_colour);
-        for (int k = 1; k < coefficients; ++k) {
-          d_sh_rest[c * (coefficients - 1) + k - 1] += static_cast<float>(basis[k] * d_colour);
-          basis_weight[k] += d_colour * sh_rest[c * (coefficients - 1) + k - 1];
-        }
-        gradients->semantic[3 * i + c] += static_cast<float>(d[raster::kSlotSemantic + c]);
+        gradients->sh_dc[3 * i + c] += static_cast<float>(chained.sh_dc[c]);
+        gradients->semantic[3 * i + c] += static_cast<float>(chained.semantic[c]);
       }
-      if (degree > 0 && norm > 0.0) {
-        double d_dir[3];
-        raster::ShBasisVjp<double>(degree, dir, basis_weight, d_dir);
-        const double along = d_dir[0] * dir[0] + d_dir[1] * dir[1] + d_dir[2] * dir[2];
-        for (int c = 0; c < 3; ++c) d_world[c] += (d_dir[c] - along * dir[c]) / norm;
-      }
-      gradients->position_x[i] += static_cast<float>(d_world[0]);
-      gradients->position_y[i] += static_cast<float>(d_world[1]);
-      gradients->position_z[i] += static_cast<float>(d_world[2]);
-      gradients->log_radius[i] += static_cast<float>(d_log_scale);
-      const double opacity = 1.0 / (1.0 + std::exp(-static_cast<double>(model.opacity_logit[i])));
-      gradients->opacity_logit[i] +=
-          static_cast<float>(d[raster::kSlotLogOpacity] * (1.0 - opacity));
     }
   }
   gradients->AddRows(visible_rows_);

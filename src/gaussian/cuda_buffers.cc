@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "rgbds/core/error.h"
+#include "view_geometry.h"
 
 namespace rgbds {
 namespace {
@@ -20,20 +21,7 @@ void AddDownloaded(const cuda::DeviceArray<float>& device, std::vector<float>* h
 
 cuda::RasterView MakeRasterView(const RenderView& view, const RasterizerOptions& options) {
   cuda::RasterView v{};
-  const Eigen::Matrix3d rotation = view.T_cam_world.rotation();
-  const Eigen::Vector3d translation = view.T_cam_world.translation();
-  const Eigen::Vector3d centre = -rotation.transpose() * translation;
-  for (int r = 0; r < 3; ++r) {
-    for (int c = 0; c < 3; ++c) v.rotation[3 * r + c] = rotation(r, c);
-    v.translation[r] = translation[r];
-    v.centre[r] = centre[r];
-  }
-  v.fx = view.camera.fx();
-  v.fy = view.camera.fy();
-  v.cx = view.camera.cx();
-  v.cy = view.camera.cy();
-  v.near = options.near;
-  v.far = options.far;
+  v.geometry = raster::MakeViewGeometry(view, options);
   v.width = view.camera.width();
   v.height = view.camera.height();
   for (int c = 0; c < 3; ++c) v.background[c] = options.background[c];

@@ -2,6 +2,7 @@
 #include "rasterizer_checks.h"
 #include "rgbds/core/error.h"
 #include "rgbds/gaussian/rasterizer.h"
+#include "view_geometry.h"
 
 #include <algorithm>
 #include <cmath>
@@ -117,3 +118,26 @@ void CheckGradientImage(const FloatImage& image, int channels, const char* name,
 }
 
 }  // namespace rgbds
+
+namespace rgbds::raster {
+
+ViewGeometry<double> MakeViewGeometry(const RenderView& view, const RasterizerOptions& options) {
+  ViewGeometry<double> geometry;
+  const Eigen::Matrix3d rotation = view.T_cam_world.rotation();
+  const Eigen::Vector3d translation = view.T_cam_world.translation();
+  const Eigen::Vector3d centre = -rotation.transpose() * translation;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) geometry.rotation[c][r] = rotation(r, c);  // GLM: [column][row]
+    geometry.translation[r] = translation[r];
+    geometry.centre[r] = centre[r];
+  }
+  geometry.fx = view.camera.fx();
+  geometry.fy = view.camera.fy();
+  geometry.cx = view.camera.cx();
+  geometry.cy = view.camera.cy();
+  geometry.near = options.near;
+  geometry.far = options.far;
+  return geometry;
+}
+
+}  // namespace rgbds::raster

@@ -1,17 +1,23 @@
 #pragma once
 
-// Per-Gaussian maths of the isotropic rasterizer, shared by the forward and the backward pass:
-// projection, screen extent, spherical harmonics, and their vector-Jacobian products (VJPs).
+// Per-Gaussian maths of the isotropic rasterizer, shared by the forward and the backward pass and
+// by both back-ends: the view transform, projection, screen extent, spherical harmonics, and the
+// vector-Jacobian products (VJPs) that chain a Gaussian's screen-space gradient to its parameters.
 //
-// Everything here is a small inline function on plain scalars and fixed arrays (no std::
-// containers, no allocation, no exceptions) so that a CUDA back-end can reuse it by adding
-// __host__ __device__ to RGBDS_RASTER_FN (done when nvcc compiles it). Templated on the scalar
-// type: the CPU back-end projects in double (one Gaussian at a time, cheap) and rasterizes in
-// float.
+// Everything here is a small inline function on scalars, fixed arrays and GLM vectors and
+// matrices (no std:: containers, no allocation, no exceptions), so that the CUDA back-end compiles
+// the same code for the device: RGBDS_RASTER_FN adds __host__ __device__ under nvcc, and GLM's own
+// functions are host and device alike there. Templated on the scalar type: both back-ends project
+// and chain in double (one Gaussian at a time, cheap) and rasterize in float.
 
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
+#include <glm/vec3.hpp>
 
 #ifndef RGBDS_RASTER_FN
 #ifdef __CUDACC__
@@ -45,6 +51,36 @@ inline constexpr double kShC3_0 = -0.5900435899266435, kShC3_1 = 2.8906114426405
                         kShC3_4 = -0.4570457994644658, kShC3_5 = 1.445305721320277,
                         kShC3_6 = -0.5900435899266435;
 inline constexpr double kShC0d = 0.28209479177387814;
+
+template <typename T>
+using Vec3 = glm::vec<3, T, glm::defaultp>;
+template <typename T>
+using Mat3 = glm::mat<3, 3, T, glm::defaultp>;
+
+// A pinhole view as the projection sees it.
+template <typename T>
+struct ViewGeometry {
+  Mat3<T> rotation;     // world to camera
+  Vec3<T> translation;  // world to camera
+  Vec3<T> centre;       // the camera centre in the world: -rotation^T translation
+  T fx, fy, cx, cy;
+  T near, far;  // the depth range a Gaussian's centre must lie in
+};
+
+// p_cam = R mu + t.
+template <typename T>
+RGBDS_RASTER_FN Vec3<T> ToCamera(const ViewGeometry<T>& view, const Vec3<T>& mu) {
+  return view.rotation * mu + view.translation;
+}
+
+// The unit view direction (mu - camera centre) / |.| that the SH colour is evaluated at (zero when
+// mu is the centre); *norm gets |mu - centre|.
+template <typename T>
+RGBDS_RASTER_FN Vec3<T> ViewDirection(const ViewGeometry<T>& view, const Vec3<T>& mu, T* norm) {
+  const Vec3<T> ray = mu - view.centre;
+  *norm = glm::length(ray);
+  return *norm > T(0) ? ray / *norm : Vec3<T>(T(0));
+}
 
 template <typename T>
 RGBDS_RASTER_FN T Sigmoid(T x) {
@@ -140,16 +176,16 @@ struct ScreenGaussian {
 // LogSigmoid(opacity_logit). Returns false when the Gaussian is culled (z outside (near, far) or
 // opacity below 1/255).
 template <typename T>
-RGBDS_RASTER_FN bool ProjectGaussian(const T p_cam[3], T radius, T log_opacity, T fx, T fy, T cx,
-                                     T cy, T near, T far, ScreenGaussian<T>* out) {
-  const T z = p_cam[2];
-  if (!(z > near && z < far)) return false;
+RGBDS_RASTER_FN bool ProjectGaussian(const ViewGeometry<T>& view, const Vec3<T>& p_cam, T radius,
+                                     T log_opacity, ScreenGaussian<T>* out) {
+  const T z = p_cam.z;
+  if (!(z > view.near && z < view.far)) return false;
   if (log_opacity < T(kLogMinAlpha)) return false;
   const T inv_z = T(1) / z;
-  out->mean_u = fx * p_cam[0] * inv_z + cx;
-  out->mean_v = fy * p_cam[1] * inv_z + cy;
-  out->sigma_x = fx * radius * inv_z;
-  out->sigma_y = fy * radius * inv_z;
+  out->mean_u = view.fx * p_cam.x * inv_z + view.cx;
+  out->mean_v = view.fy * p_cam.y * inv_z + view.cy;
+  out->sigma_x = view.fx * radius * inv_z;
+  out->sigma_y = view.fy * radius * inv_z;
   out->a = T(-0.5) / (out->sigma_x * out->sigma_x);
   out->b = T(-0.5) / (out->sigma_y * out->sigma_y);
   out->depth = z;
@@ -188,8 +224,8 @@ RGBDS_RASTER_FN bool ScreenExtent(T mean_u, T mean_v, T a, T b, T log_opacity, i
 
 // Real SH basis values Y_k(dir), k < (degree + 1)^2, dir a unit vector (3DGS's convention).
 template <typename T>
-RGBDS_RASTER_FN void ShBasis(int degree, const T dir[3], T basis[16]) {
-  const T x = dir[0], y = dir[1], z = dir[2];
+RGBDS_RASTER_FN void ShBasis(int degree, const Vec3<T>& dir, T basis[16]) {
+  const T x = dir.x, y = dir.y, z = dir.z;
   basis[0] = T(kShC0d);
   if (degree < 1) return;
   basis[1] = T(-kShC1) * y;
@@ -215,8 +251,8 @@ RGBDS_RASTER_FN void ShBasis(int degree, const T dir[3], T basis[16]) {
 // d(sum_k weight_k Y_k) / d(dir), treating dir's components as independent (the normalisation is
 // chained by the caller).
 template <typename T>
-RGBDS_RASTER_FN void ShBasisVjp(int degree, const T dir[3], const T weight[16], T d_dir[3]) {
-  const T x = dir[0], y = dir[1], z = dir[2];
+RGBDS_RASTER_FN Vec3<T> ShBasisVjp(int degree, const Vec3<T>& dir, const T weight[16]) {
+  const T x = dir.x, y = dir.y, z = dir.z;
   T gx = T(0), gy = T(0), gz = T(0);
   if (degree >= 1) {
     gy += T(-kShC1) * weight[1];
@@ -265,9 +301,7 @@ RGBDS_RASTER_FN void ShBasisVjp(int degree, const T dir[3], const T weight[16], 
     gx += T(kShC3_6) * (T(3) * xx - T(3) * yy) * weight[15];
     gy += T(kShC3_6) * T(-6) * x * y * weight[15];
   }
-  d_dir[0] = gx;
-  d_dir[1] = gy;
-  d_dir[2] = gz;
+  return Vec3<T>(gx, gy, gz);
 }
 
 // Unclamped colour of channel c: 0.5 + sum_k Y_k sh_k. `sh_dc` is [3], `sh_rest` is [3, K - 1].
@@ -278,6 +312,111 @@ RGBDS_RASTER_FN T ShColourChannel(int coefficients, const T basis[16], const P* 
   const P* rest = sh_rest + channel * (coefficients - 1);
   for (int k = 1; k < coefficients; ++k) value += basis[k] * T(rest[k - 1]);
   return value;
+}
+
+// What the colour of a Gaussian needs from its model row: SH degree and coefficients
+// (`sh_dc` [3], `sh_rest` [3, K - 1], K = (degree + 1)^2).
+template <typename P>
+struct ShRow {
+  int degree;
+  const P* sh_dc;
+  const P* sh_rest;
+  RGBDS_RASTER_FN int coefficients() const { return (degree + 1) * (degree + 1); }
+};
+
+// The SH basis at the view direction of a Gaussian at mu (the direction only from degree 1 on:
+// degree 0's basis is a constant). Returns the direction; *norm gets |mu - centre| (0 at degree 0).
+template <typename T>
+RGBDS_RASTER_FN Vec3<T> ShBasisAt(const ViewGeometry<T>& view, const Vec3<T>& mu, int degree,
+                                  T basis[16], T* norm) {
+  Vec3<T> dir(T(0));
+  *norm = T(0);
+  if (degree > 0) dir = ViewDirection(view, mu, norm);
+  ShBasis<T>(degree, dir, basis);
+  return dir;
+}
+
+// The rendered colour of a Gaussian at mu: 0.5 + SH, clamped at 0 per channel.
+template <typename T, typename P>
+RGBDS_RASTER_FN Vec3<T> ShadeColour(const ViewGeometry<T>& view, const Vec3<T>& mu,
+                                    const ShRow<P>& sh) {
+  T basis[16];
+  T norm;
+  ShBasisAt(view, mu, sh.degree, basis, &norm);
+  Vec3<T> colour;
+  for (int c = 0; c < 3; ++c) {
+    const T value = ShColourChannel<T, P>(sh.coefficients(), basis, sh.sh_dc, sh.sh_rest, c);
+    colour[c] = value > T(0) ? value : T(0);
+  }
+  return colour;
+}
+
+// dL/d(screen quantities) of one projected Gaussian, summed over its pixels: the centre (pixels),
+// log(r / z) (both sigmas scale with it), ln(opacity), z through the depth output only, the
+// colour and the semantic colour.
+template <typename T>
+struct ScreenGradient {
+  T mean_u, mean_v;
+  T log_scale;
+  T log_opacity;
+  T depth;
+  T colour[3];
+  T semantic[3];
+};
+
+// dL/d(parameters) of one Gaussian, except the SH rest coefficients (ChainToParameters adds those
+// in place).
+template <typename T>
+struct ParameterGradient {
+  Vec3<T> position;
+  T log_radius;
+  T opacity_logit;
+  T sh_dc[3];
+  T semantic[3];
+};
+
+// Chains a Gaussian's screen-space gradient to its parameters: through u = fx x / z + cx,
+// v = fy y / z + cy, log(r / z) and z to the camera frame and back to the world by R^T; through
+// the SH colour (zero where the clamp at 0 was active) to the coefficients and, from degree 1 on,
+// through the normalised view direction to the position; through ln(sigmoid(l)) to the logit.
+// `d_sh_rest` ([3, K - 1]) gets the rest coefficients' gradients added, rounded to P one by one.
+template <typename T, typename P>
+RGBDS_RASTER_FN ParameterGradient<T> ChainToParameters(const ViewGeometry<T>& view,
+                                                       const Vec3<T>& mu, P opacity_logit,
+                                                       const ShRow<P>& sh,
+                                                       const ScreenGradient<T>& d, P* d_sh_rest) {
+  ParameterGradient<T> out;
+  const Vec3<T> p = ToCamera(view, mu);
+  const T inv_z = T(1) / p.z;
+  const Vec3<T> d_cam(d.mean_u * view.fx * inv_z, d.mean_v * view.fy * inv_z,
+                      d.depth - d.log_scale * inv_z -
+                          (d.mean_u * view.fx * p.x + d.mean_v * view.fy * p.y) * inv_z * inv_z);
+  out.position = glm::transpose(view.rotation) * d_cam;
+
+  T basis[16];
+  T norm;
+  const Vec3<T> dir = ShBasisAt(view, mu, sh.degree, basis, &norm);
+  const int coefficients = sh.coefficients();
+  T basis_weight[16] = {};
+  for (int c = 0; c < 3; ++c) {
+    const T value = ShColourChannel<T, P>(coefficients, basis, sh.sh_dc, sh.sh_rest, c);
+    const T d_colour = value < T(0) ? T(0) : d.colour[c];
+    out.sh_dc[c] = basis[0] * d_colour;
+    for (int k = 1; k < coefficients; ++k) {
+      d_sh_rest[c * (coefficients - 1) + k - 1] += static_cast<P>(basis[k] * d_colour);
+      basis_weight[k] += d_colour * sh.sh_rest[c * (coefficients - 1) + k - 1];
+    }
+    out.semantic[c] = d.semantic[c];
+  }
+  if (sh.degree > 0 && norm > T(0)) {
+    // Through dir = ray / |ray|: (I - dir dir^T) / |ray|.
+    const Vec3<T> d_dir = ShBasisVjp<T>(sh.degree, dir, basis_weight);
+    out.position += (d_dir - glm::dot(d_dir, dir) * dir) / norm;
+  }
+  out.log_radius = d.log_scale;
+  const T opacity = Sigmoid<T>(static_cast<T>(opacity_logit));
+  out.opacity_logit = d.log_opacity * (T(1) - opacity);
+  return out;
 }
 
 }  // namespace rgbds::raster

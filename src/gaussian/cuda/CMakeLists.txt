@@ -10,7 +10,7 @@ target_include_directories(rgbds_gaussian_cuda
   PUBLIC ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src/gaussian)
 # Static runtime: a binary built with CUDA still starts (and uses the CPU) where no CUDA toolkit
 # is installed; only the driver is needed to use a GPU.
-target_link_libraries(rgbds_gaussian_cuda PUBLIC CUDA::cudart_static PRIVATE rgbds_core)
+target_link_libraries(rgbds_gaussian_cuda PUBLIC CUDA::cudart_static glm::glm PRIVATE rgbds_core)
 rgbds_target_defaults(rgbds_gaussian_cuda)
 rgbds_cuda_defaults(rgbds_gaussian_cuda)
 # The rasterizer kernels compute every decision-relevant expression with the explicit fma calls

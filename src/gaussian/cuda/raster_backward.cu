@@ -153,54 +153,34 @@ __global__ void ChainToParametersKernel(DeviceModelView model, RasterView view,
   const double d_log_opacity = s[kSumPower];
   const double d_depth = s[kSumDepth];
 
-  const double mu[3] = {model.position_x[i], model.position_y[i], model.position_z[i]};
-  double p[3];
-  device::ToCamera(view, mu[0], mu[1], mu[2], p);
-  const double inv_z = 1.0 / p[2];
-  const double d_cam[3] = {d_u * view.fx * inv_z, d_v * view.fy * inv_z,
-                           d_depth - d_log_scale * inv_z -
-                               (d_u * view.fx * p[0] + d_v * view.fy * p[1]) * inv_z * inv_z};
-  double d_world[3];
+  raster::ScreenGradient<double> screen;
+  screen.mean_u = d_u;
+  screen.mean_v = d_v;
+  screen.log_scale = d_log_scale;
+  screen.log_opacity = d_log_opacity;
+  screen.depth = d_depth;
   for (int c = 0; c < 3; ++c) {
-    d_world[c] = view.rotation[c] * d_cam[0] + view.rotation[3 + c] * d_cam[1] +
-                 view.rotation[6 + c] * d_cam[2];
+    screen.colour[c] = s[kSumColour + c];
+    screen.semantic[c] = s[kSumSemantic + c];
   }
-
-  const int degree = model.sh_degree;
-  const int coefficients = (degree + 1) * (degree + 1);
-  double dir[3] = {mu[0] - view.centre[0], mu[1] - view.centre[1], mu[2] - view.centre[2]};
-  const double norm = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-  for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
-  double basis[16];
-  raster::ShBasis<double>(degree, dir, basis);
+  const int coefficients = (model.sh_degree + 1) * (model.sh_degree + 1);
   const std::size_t rest_stride = 3 * static_cast<std::size_t>(coefficients - 1);
-  const float* sh_dc = model.sh_dc + 3 * static_cast<std::size_t>(i);
-  const float* sh_rest = model.sh_rest + rest_stride * static_cast<std::size_t>(i);
-  float* d_sh_rest = gradients.sh_rest + rest_stride * static_cast<std::size_t>(i);
-  double basis_weight[16] = {};
+  const raster::ShRow<float> sh{model.sh_degree, model.sh_dc + 3 * static_cast<std::size_t>(i),
+                                model.sh_rest + rest_stride * static_cast<std::size_t>(i)};
+  const raster::Vec3<double> mu(model.position_x[i], model.position_y[i], model.position_z[i]);
+  const raster::ParameterGradient<double> chained = raster::ChainToParameters<double, float>(
+      view.geometry, mu, model.opacity_logit[i], sh, screen,
+      gradients.sh_rest + rest_stride * static_cast<std::size_t>(i));
+  gradients.position_x[i] += static_cast<float>(chained.position.x);
+  gradients.position_y[i] += static_cast<float>(chained.position.y);
+  gradients.position_z[i] += static_cast<float>(chained.position.z);
+  gradients.log_radius[i] += static_cast<float>(chained.log_radius);
+  gradients.opacity_logit[i] += static_cast<float>(chained.opacity_logit);
   for (int c = 0; c < 3; ++c) {
-    const double value =
-        raster::ShColourChannel<double, float>(coefficients, basis, sh_dc, sh_rest, c);
-    const double d_colour = value < 0.0 ? 0.0 : static_cast<double>(s[kSumColour + c]);
-    gradients.sh_dc[3 * static_cast<std::size_t>(i) + c] += static_cast<float>(basis[0] * d_colour);
-    for (int k = 1; k < coefficients; ++k) {
-      d_sh_rest[c * (coefficients - 1) + k - 1] += static_cast<float>(basis[k] * d_colour);
-      basis_weight[k] += d_colour * sh_rest[c * (coefficients - 1) + k - 1];
-    }
-    gradients.semantic[3 * static_cast<std::size_t>(i) + c] += s[kSumSemantic + c];
+    gradients.sh_dc[3 * static_cast<std::size_t>(i) + c] += static_cast<float>(chained.sh_dc[c]);
+    gradients.semantic[3 * static_cast<std::size_t>(i) + c] +=
+        static_cast<float>(chained.semantic[c]);
   }
-  if (degree > 0 && norm > 0.0) {
-    double d_dir[3];
-    raster::ShBasisVjp<double>(degree, dir, basis_weight, d_dir);
-    const double along = d_dir[0] * dir[0] + d_dir[1] * dir[1] + d_dir[2] * dir[2];
-    for (int c = 0; c < 3; ++c) d_world[c] += (d_dir[c] - along * dir[c]) / norm;
-  }
-  gradients.position_x[i] += static_cast<float>(d_world[0]);
-  gradients.position_y[i] += static_cast<float>(d_world[1]);
-  gradients.position_z[i] += static_cast<float>(d_world[2]);
-  gradients.log_radius[i] += static_cast<float>(d_log_scale);
-  const double opacity = 1.0 / (1.0 + exp(-static_cast<double>(model.opacity_logit[i])));
-  gradients.opacity_logit[i] += static_cast<float>(d_log_opacity * (1.0 - opacity));
 }
 
 }  // namespace

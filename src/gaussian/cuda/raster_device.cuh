@@ -9,15 +9,6 @@
 
 namespace rgbds::cuda::device {
 
-// p_cam = R p + t in double, as the CPU back-end's ToCamera.
-__device__ inline void ToCamera(const RasterView& view, double x, double y, double z,
-                                double p_cam[3]) {
-  for (int r = 0; r < 3; ++r) {
-    p_cam[r] = view.rotation[3 * r] * x + view.rotation[3 * r + 1] * y +
-               view.rotation[3 * r + 2] * z + view.translation[r];
-  }
-}
-
 // The pixel rectangle of a stored record: the CPU back-end's RecordRect (the same
 // ScreenExtent<float> on the same float fields), used by binning and both tile kernels.
 __device__ inline bool RecordRect(const ProjectedRecord& g, int width, int height,

@@ -15,17 +15,14 @@
 
 #include "device_array.h"
 #include "device_model.h"
+#include "rasterizer_math.h"
 
 namespace rgbds::cuda {
 
-// The view in double, as the CPU back-end projects: world-to-camera rotation (row-major) and
-// translation, camera centre in the world, intrinsics, clip planes.
+// The view in double, as the CPU back-end projects (raster::MakeViewGeometry), with the image
+// size and the background colour.
 struct RasterView {
-  double rotation[9];
-  double translation[3];
-  double centre[3];
-  double fx, fy, cx, cy;
-  double near, far;
+  raster::ViewGeometry<double> geometry;
   int width, height;
   float background[3];
 };

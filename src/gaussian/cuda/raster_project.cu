@@ -22,8 +22,8 @@ __global__ void ProjectKernel(DeviceModelView model, RasterView view,
   g.row_min = 1;
   g.row_max = 0;
   std::uint32_t touched = 0;
-  double p[3];
-  device::ToCamera(view, model.position_x[i], model.position_y[i], model.position_z[i], p);
+  const raster::ViewGeometry<double>& geometry = view.geometry;
+  const raster::Vec3<double> mu(model.position_x[i], model.position_y[i], model.position_z[i]);
   // o >= 1/255 <=> logit >= ln(1 / 254): the CPU back-end's pre-cull, then ProjectGaussian's own
   // tests.
   const float logit = model.opacity_logit[i];
@@ -31,28 +31,21 @@ __global__ void ProjectKernel(DeviceModelView model, RasterView view,
   raster::RadiusAndLogOpacity(model.log_radius[i], logit, &radius, &log_opacity);
   raster::ScreenGaussian<double> sg;
   if (logit >= -5.537334267018537f &&
-      raster::ProjectGaussian<double>(p, radius, log_opacity, view.fx, view.fy, view.cx, view.cy,
-                                      view.near, view.far, &sg)) {
+      raster::ProjectGaussian<double>(geometry, raster::ToCamera(geometry, mu), radius, log_opacity,
+                                      &sg)) {
     g.mean_u = static_cast<float>(sg.mean_u);
     g.mean_v = static_cast<float>(sg.mean_v);
     g.a = static_cast<float>(sg.a);
     g.b = static_cast<float>(sg.b);
     g.log_opacity = static_cast<float>(sg.log_opacity);
     g.depth = static_cast<float>(sg.depth);
-    const double mu[3] = {model.position_x[i], model.position_y[i], model.position_z[i]};
-    double dir[3] = {mu[0] - view.centre[0], mu[1] - view.centre[1], mu[2] - view.centre[2]};
-    const double norm = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-    for (double& d : dir) d = norm > 0.0 ? d / norm : 0.0;
-    double basis[16];
-    raster::ShBasis<double>(model.sh_degree, dir, basis);
     const int coefficients = (model.sh_degree + 1) * (model.sh_degree + 1);
-    const float* sh_dc = model.sh_dc + 3 * static_cast<std::size_t>(i);
-    const float* sh_rest = model.sh_rest + 3 * static_cast<std::size_t>(coefficients - 1) *
-                                               static_cast<std::size_t>(i);
+    const raster::ShRow<float> sh{model.sh_degree, model.sh_dc + 3 * static_cast<std::size_t>(i),
+                                  model.sh_rest + 3 * static_cast<std::size_t>(coefficients - 1) *
+                                                      static_cast<std::size_t>(i)};
+    const raster::Vec3<double> colour = raster::ShadeColour<double, float>(geometry, mu, sh);
     for (int c = 0; c < 3; ++c) {
-      const double value =
-          raster::ShColourChannel<double, float>(coefficients, basis, sh_dc, sh_rest, c);
-      g.colour[c] = static_cast<float>(value > 0.0 ? value : 0.0);
+      g.colour[c] = static_cast<float>(colour[c]);
       g.semantic[c] = model.semantic[3 * static_cast<std::size_t>(i) + c];
     }
     raster::PixelRect rect;

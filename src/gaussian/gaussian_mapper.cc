@@ -35,8 +35,8 @@ std::size_t PyramidBytes(const ImagePyramid& pyramid) {
   std::size_t bytes = 0;
   for (int l = 0; l < pyramid.levels(); ++l) {
     const ImagePyramidLevel& level = pyramid.level(l);
-    bytes += sizeof(float) *
-                 (level.rgb.data.size() + level.depth.data.size() + level.semantic.data.size()) +
+    bytes += sizeof(float) * (level.rgb.data.size() + level.depth.data.size() +
+                              level.semantic.data.size() + level.mask.data.size()) +
              level.semantic_ids.total() * level.semantic_ids.elemSize();
   }
   return bytes;
@@ -136,8 +136,19 @@ GaussianMapperOptions WithThreads(GaussianMapperOptions options) {
 
 }  // namespace
 
+namespace {
+
+std::unique_ptr<Undistorter> UndistorterFor(const PinholeCamera& camera) {
+  camera.Check("Gaussian mapper camera");
+  if (camera.distortion().IsZero()) return nullptr;
+  return std::make_unique<Undistorter>(camera);
+}
+
+}  // namespace
+
 GaussianMapper::GaussianMapper(const PinholeCamera& camera, const GaussianMapperOptions& options)
-    : camera_(camera),
+    : undistorter_(UndistorterFor(camera)),
+      camera_(undistorter_ != nullptr ? undistorter_->camera() : camera),
       options_(WithThreads(options)),
       // The model's hard limit is twice the budget: a densify pass appends the children before it
       // removes their parents; the mapper itself keeps the size within the budget.
@@ -145,8 +156,16 @@ GaussianMapper::GaussianMapper(const PinholeCamera& camera, const GaussianMapper
       optimizer_(options_.adam, model_),
       random_(options_.seed),
       culler_(options_.cull_chunk_rows, options_.threads) {
-  camera_.Check("Gaussian mapper camera");
-  if (ResolveComputeDevice(options_.device) == ComputeDevice::kCuda) {
+  const bool cuda = ResolveComputeDevice(options_.device) == ComputeDevice::kCuda;
+  if (cuda && undistorter_ != nullptr) {
+    spdlog::warn(
+        "Gaussian mapper: the camera has lens distortion, so its keyframes carry a loss mask "
+        "(the {} of {} pixels outside the undistorted image), which the CUDA trainer does not "
+        "take yet: training on the CPU",
+        static_cast<std::size_t>(camera.width()) * camera.height() - undistorter_->valid_pixels(),
+        static_cast<std::size_t>(camera.width()) * camera.height());
+  }
+  if (cuda && undistorter_ == nullptr) {
     trainer_ = MakeCudaTrainer(options_);
   } else {
     rasterizer_ = MakeCpuRasterizer(options_.rasterizer);
@@ -375,7 +394,18 @@ void GaussianMapper::SetKeyframeImageSource(KeyframeImageSource source) {
 void GaussianMapper::BuildPyramid(Keyframe& keyframe, const ImagePyramidInput& images) {
   ImagePyramidOptions pyramid_options;
   pyramid_options.levels = options_.pyramid_levels;
-  keyframe.pyramid = ImagePyramid::Build(camera_, images, pyramid_options);
+  if (undistorter_ != nullptr) {
+    ImagePyramidInput undistorted;
+    undistorted.rgb = undistorter_->Colour(images.rgb);
+    undistorted.depth = undistorter_->Nearest(images.depth);
+    // The semantic colours name classes: never blended.
+    undistorted.semantic_rgb = undistorter_->Nearest(images.semantic_rgb);
+    undistorted.semantic_ids = undistorter_->Nearest(images.semantic_ids);
+    undistorted.mask = undistorter_->mask();
+    keyframe.pyramid = ImagePyramid::Build(camera_, undistorted, pyramid_options);
+  } else {
+    keyframe.pyramid = ImagePyramid::Build(camera_, images, pyramid_options);
+  }
   keyframe.pyramid_bytes = PyramidBytes(keyframe.pyramid);
   keyframe.images_used_at = ++image_clock_;
   resident_image_bytes_ += keyframe.pyramid_bytes;
@@ -432,7 +462,7 @@ TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
     ForwardCulled(view, &render_);
     const int variant = (level.depth.empty() ? 0 : 1) | (level.semantic.empty() ? 0 : 2);
     terms = losses_[variant]->Evaluate(render_, level.rgb, level.depth, level.semantic,
-                                       &output_gradients_);
+                                       &output_gradients_, level.mask);
     // Between iterations the gradient arrays are all zero (the rows of the last one are cleared
     // after its step), so resizing them keeps them zero whatever the model did meanwhile.
     if (gradients_.position_x.size() != model_.size()) {

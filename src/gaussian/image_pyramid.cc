@@ -240,6 +240,13 @@ void ImagePyramid::Rebuild(const PinholeCamera& camera, const ImagePyramidInput&
                 input.semantic_ids.type());
   }
 
+  if (!input.mask.empty()) {
+    CheckImage(input.mask, camera, "mask");
+    RGBDS_CHECK(input.mask.type() == CV_8UC1,
+                "image pyramid: mask image has OpenCV type {}, expected CV_8UC1",
+                input.mask.type());
+  }
+
   levels_.resize(options.levels);
   ImagePyramidLevel& base = levels_[0];
   base.camera = camera.PyramidLevel(0);
@@ -259,6 +266,18 @@ void ImagePyramid::Rebuild(const PinholeCamera& camera, const ImagePyramidInput&
     input.semantic_ids.copyTo(base.semantic_ids);
   } else {
     base.semantic_ids.release();
+  }
+  if (!input.mask.empty()) {
+    base.mask.Reset(camera.width(), camera.height(), 1);
+    float* plane = base.mask.plane(0);
+    for (int v = 0; v < camera.height(); ++v) {
+      const std::uint8_t* row = input.mask.ptr<std::uint8_t>(v);
+      for (int u = 0; u < camera.width(); ++u) {
+        plane[static_cast<std::size_t>(v) * camera.width() + u] = row[u] != 0 ? 1.0f : 0.0f;
+      }
+    }
+  } else {
+    base.mask.Reset(0, 0, 0);
   }
 
   std::vector<float> row_buffer;  // one level-0 row (three for depth) of combined rows
@@ -287,6 +306,15 @@ void ImagePyramid::Rebuild(const PinholeCamera& camera, const ImagePyramidInput&
                        &level.semantic_ids);
     } else {
       level.semantic_ids.release();
+    }
+    if (!base.mask.empty()) {
+      // The area mean is 1 exactly when every weighted pixel is 1 (the weights sum to 1 up to
+      // float rounding, hence the tolerance); any invalid pixel takes at least one level-0
+      // pixel's share away.
+      ResampleMean(base.mask, x_footprints, y_footprints, width, height, &row_buffer, &level.mask);
+      for (float& value : level.mask.data) value = value >= 1.0f - 1e-4f ? 1.0f : 0.0f;
+    } else {
+      level.mask.Reset(0, 0, 0);
     }
   }
 }

@@ -360,6 +360,31 @@ TrainingLossOptions Checked(const TrainingLossOptions& options) {
   return options;
 }
 
+// `rendered` with `target`'s values where mask is 0, into *out.
+void PasteOutsideMask(const FloatImage& rendered, const FloatImage& target, const FloatImage& mask,
+                      FloatImage* out) {
+  CheckSameShape(rendered, target, "masked loss");
+  out->Reset(rendered.width, rendered.height, rendered.channels);
+  const std::size_t plane = rendered.plane_size();
+  const float* valid = mask.plane(0);
+  for (int c = 0; c < rendered.channels; ++c) {
+    const float* r = rendered.plane(c);
+    const float* t = target.plane(c);
+    float* o = out->plane(c);
+    for (std::size_t p = 0; p < plane; ++p) o[p] = valid[p] != 0.0f ? r[p] : t[p];
+  }
+}
+
+void ZeroOutsideMask(const FloatImage& mask, FloatImage* gradient) {
+  if (gradient == nullptr || gradient->empty()) return;
+  const std::size_t plane = gradient->plane_size();
+  const float* valid = mask.plane(0);
+  for (int c = 0; c < gradient->channels; ++c) {
+    float* g = gradient->plane(c);
+    for (std::size_t p = 0; p < plane; ++p) g[p] = valid[p] != 0.0f ? g[p] : 0.0f;
+  }
+}
+
 }  // namespace
 
 TrainingLoss::TrainingLoss(const TrainingLossOptions& options)
@@ -368,9 +393,39 @@ TrainingLoss::TrainingLoss(const TrainingLossOptions& options)
 TrainingLossTerms TrainingLoss::Evaluate(const RenderOutput& rendered, const FloatImage& target_rgb,
                                          const FloatImage& target_depth,
                                          const FloatImage& target_semantic,
-                                         RenderOutputGradients* gradients) {
+                                         RenderOutputGradients* gradients, const FloatImage& mask) {
   RGBDS_CHECK(rendered.rgb.channels == 3,
               "training loss: rendered colour has {} channels, expected 3", rendered.rgb.channels);
+  // With a mask, the terms are means over all pixels of images that agree outside it, rescaled
+  // by all / valid: exactly the valid pixels' mean for the L1 terms, and for 1 - SSIM the mean
+  // over the windows the valid pixels' differences reach.
+  const bool masked = !mask.empty();
+  double scale = 1.0;
+  const FloatImage* rgb = &rendered.rgb;
+  const FloatImage* semantic = &rendered.semantic;
+  const FloatImage* depth_target = &target_depth;
+  if (masked) {
+    RGBDS_CHECK(mask.channels == 1 && mask.width == rendered.rgb.width &&
+                    mask.height == rendered.rgb.height,
+                "training loss: the mask is {}x{}x{}, expected 1x{}x{}", mask.channels, mask.width,
+                mask.height, rendered.rgb.width, rendered.rgb.height);
+    std::size_t valid = 0;
+    for (float value : mask.data) valid += value != 0.0f ? 1 : 0;
+    RGBDS_CHECK(valid > 0, "training loss: the mask leaves no valid pixel");
+    scale = static_cast<double>(mask.data.size()) / static_cast<double>(valid);
+    PasteOutsideMask(rendered.rgb, target_rgb, mask, &masked_rgb_);
+    rgb = &masked_rgb_;
+    if (options_.use_semantic) {
+      PasteOutsideMask(rendered.semantic, target_semantic, mask, &masked_semantic_);
+      semantic = &masked_semantic_;
+    }
+    if (options_.use_depth) {
+      masked_depth_ = target_depth;
+      ZeroOutsideMask(mask, &masked_depth_);  // 0 = no measurement: left out of the depth L1
+      depth_target = &masked_depth_;
+    }
+  }
+  const float weight_scale = static_cast<float>(scale);
   TrainingLossTerms terms;
   FloatImage* rgb_gradient = nullptr;
   FloatImage* depth_gradient = nullptr;
@@ -385,8 +440,13 @@ TrainingLossTerms TrainingLoss::Evaluate(const RenderOutput& rendered, const Flo
   }
 
   const float lambda_r = options_.rgb_ssim_lambda;
-  terms.rgb_l1 = L1Loss(rendered.rgb, target_rgb, 1.0f - lambda_r, rgb_gradient);
-  terms.rgb_ssim = ssim_.Evaluate(rendered.rgb, target_rgb, -lambda_r, rgb_gradient);
+  terms.rgb_l1 = L1Loss(*rgb, target_rgb, weight_scale * (1.0f - lambda_r), rgb_gradient);
+  terms.rgb_ssim = ssim_.Evaluate(*rgb, target_rgb, -weight_scale * lambda_r, rgb_gradient);
+  if (masked) {
+    terms.rgb_l1 *= scale;
+    terms.rgb_ssim = 1.0 - scale * (1.0 - terms.rgb_ssim);
+    ZeroOutsideMask(mask, rgb_gradient);
+  }
   terms.rgb = (1.0 - lambda_r) * terms.rgb_l1 + lambda_r * (1.0 - terms.rgb_ssim);
   terms.total = terms.rgb;
 
@@ -396,7 +456,7 @@ TrainingLossTerms TrainingLoss::Evaluate(const RenderOutput& rendered, const Flo
       depth_gradient = &gradients->depth;
     }
     const DepthLossResult depth =
-        DepthL1Loss(rendered.depth, target_depth, options_.depth_weight, depth_gradient);
+        DepthL1Loss(rendered.depth, *depth_target, options_.depth_weight, depth_gradient);
     terms.depth = depth.loss;
     terms.depth_valid_count = depth.valid_count;
     terms.total += options_.depth_weight * terms.depth;
@@ -412,10 +472,15 @@ TrainingLossTerms TrainingLoss::Evaluate(const RenderOutput& rendered, const Flo
     }
     const float lambda_s = options_.semantic_ssim_lambda;
     const float weight = options_.semantic_weight;
-    terms.semantic_l1 =
-        L1Loss(rendered.semantic, target_semantic, weight * (1.0f - lambda_s), semantic_gradient);
-    terms.semantic_ssim =
-        ssim_.Evaluate(rendered.semantic, target_semantic, -weight * lambda_s, semantic_gradient);
+    terms.semantic_l1 = L1Loss(*semantic, target_semantic,
+                               weight_scale * weight * (1.0f - lambda_s), semantic_gradient);
+    terms.semantic_ssim = ssim_.Evaluate(*semantic, target_semantic,
+                                         -weight_scale * weight * lambda_s, semantic_gradient);
+    if (masked) {
+      terms.semantic_l1 *= scale;
+      terms.semantic_ssim = 1.0 - scale * (1.0 - terms.semantic_ssim);
+      ZeroOutsideMask(mask, semantic_gradient);
+    }
     terms.semantic = (1.0 - lambda_s) * terms.semantic_l1 + lambda_s * (1.0 - terms.semantic_ssim);
     terms.total += weight * terms.semantic;
   }

@@ -15,6 +15,7 @@ rgbds_library(rgbds_io
     text_lines.cc
     trajectory_io.cc
     tum_reader.cc
+    undistortion.cc
   PUBLIC_DEPS rgbds_core opencv_core
   PRIVATE_DEPS opencv_imgcodecs opencv_imgproc nlohmann_json::nlohmann_json fmt::fmt spdlog::spdlog
     OpenImageIO::OpenImageIO)

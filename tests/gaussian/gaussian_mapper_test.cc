@@ -15,6 +15,7 @@
 #include "rgbds/gaussian/gaussian_ply.h"
 #include "rgbds/gaussian/render_images.h"
 #include "rgbds/io/dataset.h"
+#include "rgbds/io/undistortion.h"
 #include "rgbds/synth/synthetic_sequence.h"
 #include "textured_plane.h"
 
@@ -209,6 +210,52 @@ TEST(GaussianMapper, TrainingFitsTheKeyframe) {
   // Depth: the plane stays at 2 m.
   const cv::Mat depth = NormalisedDepthMetres(render);
   EXPECT_NEAR(cv::mean(depth)[0], 2.0, 0.01);
+}
+
+// A camera with lens distortion: the mapper trains in the undistorted pinhole twin on
+// undistorted keyframes, seeds nothing where the undistorted image has no source, and its renders
+// fit the undistorted images rather than the distorted ones.
+TEST(GaussianMapper, ADistortedCameraTrainsOnUndistortedKeyframes) {
+  Distortion distortion;
+  distortion.k1 = 0.25;  // ~4 px at the corners of 64x48 with f = 48
+  const PinholeCamera distorted(kWidth, kHeight, 48.0, 48.0, 31.5, 23.5, distortion);
+  GaussianMapperOptions options = TestOptions();
+  options.seeding.stride = 2;
+  GaussianMapper mapper(distorted, options);
+  EXPECT_TRUE(mapper.undistorts());
+  EXPECT_TRUE(mapper.camera().distortion().IsZero());
+  EXPECT_EQ(mapper.camera().fx(), distorted.fx());
+  EXPECT_EQ(mapper.camera().cx(), distorted.cx());
+  const ImagePyramidInput images = PlaneImages(2.0f);
+  const std::size_t seeded = mapper.AddKeyframe(0, Pose::Identity(), images);
+
+  GaussianMapper pinhole(kCamera, options);
+  EXPECT_FALSE(pinhole.undistorts());
+  const std::size_t pinhole_seeded = pinhole.AddKeyframe(0, Pose::Identity(), images);
+  // The grid pixels outside the undistorted image (its corners) get no Gaussian.
+  const Undistorter undistorter(distorted);
+  std::size_t grid_outside = 0;
+  for (int v = 1; v < kHeight; v += 2) {
+    for (int u = 1; u < kWidth; u += 2)
+      grid_outside += undistorter.mask().at<std::uint8_t>(v, u) == 0;
+  }
+  ASSERT_GT(grid_outside, 0u);
+  EXPECT_EQ(seeded + grid_outside, pinhole_seeded);
+
+  mapper.Train(200);
+  RenderOutput render;
+  mapper.Render(mapper.camera(), Pose::Identity(), &render);
+  const cv::Mat rendered = ToRgb8(render.rgb);
+  const cv::Mat undistorted_rgb = undistorter.Colour(images.rgb);
+  const double psnr_undistorted =
+      ComputePsnr(rendered, undistorted_rgb, undistorter.mask()).psnr_db;
+  const double psnr_distorted = ComputePsnr(rendered, images.rgb, undistorter.mask()).psnr_db;
+  std::printf(
+      "distorted camera: PSNR against the undistorted keyframe %.2f dB, against the "
+      "distorted one %.2f dB\n",
+      psnr_undistorted, psnr_distorted);
+  // Measured 23.3 against 18.5 dB.
+  EXPECT_GT(psnr_undistorted, psnr_distorted + 2.0);
 }
 
 // Sparse updates step only the Gaussians in view. On one keyframe the set in view stays the same

@@ -301,5 +301,36 @@ TEST(ImagePyramidTest, RejectsBadInput) {
   EXPECT_THROW(pyramid.level(2), Error);
 }
 
+// A coarse pixel is valid only where its whole footprint is: one invalid level-0 pixel takes
+// its level-1 and level-2 parents out.
+TEST(ImagePyramidTest, MaskKeepsOnlyFullyValidFootprints) {
+  const PinholeCamera camera = MakeCamera(16, 8);
+  ImagePyramidInput input;
+  input.rgb = ColourImage(16, 8, [](int, int) { return 0.5f; });
+  input.mask = cv::Mat(8, 16, CV_8UC1, cv::Scalar(255));
+  input.mask.at<std::uint8_t>(5, 2) = 0;
+  const ImagePyramid pyramid = ImagePyramid::Build(camera, input);
+  const FloatImage& level0 = pyramid.level(0).mask;
+  ASSERT_EQ(level0.width, 16);
+  EXPECT_EQ(level0.at(0, 5, 2), 0.0f);
+  EXPECT_EQ(level0.at(0, 5, 3), 1.0f);
+  const FloatImage& level1 = pyramid.level(1).mask;
+  ASSERT_EQ(level1.width, 8);
+  for (int y = 0; y < 4; ++y) {
+    for (int x = 0; x < 8; ++x) EXPECT_EQ(level1.at(0, y, x), (y == 2 && x == 1) ? 0.0f : 1.0f);
+  }
+  const FloatImage& level2 = pyramid.level(2).mask;
+  ASSERT_EQ(level2.width, 4);
+  for (int y = 0; y < 2; ++y) {
+    for (int x = 0; x < 4; ++x) EXPECT_EQ(level2.at(0, y, x), (y == 1 && x == 0) ? 0.0f : 1.0f);
+  }
+  // No input mask: no mask at any level.
+  input.mask.release();
+  EXPECT_TRUE(ImagePyramid::Build(camera, input).level(1).mask.empty());
+  // A mask of another type is refused.
+  input.mask = cv::Mat(8, 16, CV_32FC1, cv::Scalar(1.0f));
+  EXPECT_THROW(ImagePyramid::Build(camera, input), Error);
+}
+
 }  // namespace
 }  // namespace rgbds

@@ -394,6 +394,85 @@ TEST(TrainingLossTest, TermsAndGradientsMatchFiniteDifferences) {
   EXPECT_LT(RelativeMaxError(gradients.semantic, semantic_reference), 1e-5);
 }
 
+// A mask (the pixels outside an undistorted image): what the rendered images hold there changes
+// no term and no gradient, the gradients are zero there, and the L1 terms are the means over the
+// valid pixels.
+TEST(TrainingLossTest, MaskedPixelsTakeNoPartInTheLoss) {
+  std::mt19937 rng(11);
+  const int width = 16, height = 12;
+  TrainingImages images = RandomTrainingImages(width, height, &rng);
+  FloatImage mask(width, height, 1, 1.0f);
+  std::size_t valid = 0;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      const bool outside = x + y < 5 || x > 13;  // a corner and a side
+      mask.at(0, y, x) = outside ? 0.0f : 1.0f;
+      valid += outside ? 0 : 1;
+    }
+  }
+  TrainingLoss loss;
+  RenderOutputGradients gradients;
+  const TrainingLossTerms terms =
+      loss.Evaluate(images.rendered, images.target_rgb, images.target_depth, images.target_semantic,
+                    &gradients, mask);
+
+  // The valid pixels' mean absolute colour difference.
+  double l1 = 0.0;
+  for (int c = 0; c < 3; ++c) {
+    for (int y = 0; y < height; ++y) {
+      for (int x = 0; x < width; ++x) {
+        if (mask.at(0, y, x) == 0.0f) continue;
+        l1 += std::abs(double(images.rendered.rgb.at(c, y, x)) - images.target_rgb.at(c, y, x));
+      }
+    }
+  }
+  EXPECT_NEAR(terms.rgb_l1, l1 / (3.0 * valid), 1e-6);
+  EXPECT_LT(terms.depth_valid_count, valid);  // the depth target's own holes, inside the mask only
+
+  // Anything else outside the mask: the same terms and gradients, bit for bit.
+  TrainingImages changed = images;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      if (mask.at(0, y, x) != 0.0f) continue;
+      for (int c = 0; c < 3; ++c) {
+        changed.rendered.rgb.at(c, y, x) = 1.0f - changed.rendered.rgb.at(c, y, x);
+        changed.rendered.semantic.at(c, y, x) = 0.25f;
+      }
+      changed.rendered.depth.at(0, y, x) += 2.0f;
+    }
+  }
+  RenderOutputGradients changed_gradients;
+  const TrainingLossTerms changed_terms =
+      loss.Evaluate(changed.rendered, changed.target_rgb, changed.target_depth,
+                    changed.target_semantic, &changed_gradients, mask);
+  EXPECT_EQ(changed_terms.total, terms.total);
+  EXPECT_EQ(changed_terms.rgb_ssim, terms.rgb_ssim);
+  EXPECT_EQ(changed_terms.depth, terms.depth);
+  EXPECT_EQ(changed_terms.semantic, terms.semantic);
+  EXPECT_EQ(changed_gradients.rgb.data, gradients.rgb.data);
+  EXPECT_EQ(changed_gradients.depth.data, gradients.depth.data);
+  EXPECT_EQ(changed_gradients.semantic.data, gradients.semantic.data);
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      if (mask.at(0, y, x) != 0.0f) continue;
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_EQ(gradients.rgb.at(c, y, x), 0.0f);
+        EXPECT_EQ(gradients.semantic.at(c, y, x), 0.0f);
+      }
+      EXPECT_EQ(gradients.depth.at(0, y, x), 0.0f);
+    }
+  }
+  // And the mask matters: without it the outside pixels do take part.
+  const TrainingLossTerms unmasked = loss.Evaluate(
+      changed.rendered, changed.target_rgb, changed.target_depth, changed.target_semantic, nullptr);
+  EXPECT_GT(std::abs(unmasked.total - terms.total), 1e-3);
+
+  FloatImage wrong(width + 1, height, 1, 1.0f);
+  EXPECT_THROW(loss.Evaluate(images.rendered, images.target_rgb, images.target_depth,
+                             images.target_semantic, nullptr, wrong),
+               Error);
+}
+
 TEST(TrainingLossTest, SwitchedOffTermsLeaveEmptyGradients) {
   std::mt19937 rng(8);
   TrainingImages images = RandomTrainingImages(16, 12, &rng);

@@ -11,4 +11,5 @@ rgbds_test(rgbds_io_tests
     sgs_reader_test.cc
     trajectory_io_test.cc
     tum_reader_test.cc
+    undistortion_test.cc
   DEPS rgbds_io opencv_imgcodecs)

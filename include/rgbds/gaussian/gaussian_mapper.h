@@ -21,6 +21,7 @@
 #include "rgbds/gaussian/losses.h"
 #include "rgbds/gaussian/rasterizer.h"
 #include "rgbds/gaussian/view_culler.h"
+#include "rgbds/io/undistortion.h"
 
 namespace rgbds {
 
@@ -184,11 +185,19 @@ struct GaussianTrainingState {
 // released and the memory grows with the keyframe count (stats() reports it either way).
 class GaussianMapper {
  public:
-  // `camera`: intrinsics of every keyframe's level-0 images.
+  // `camera`: intrinsics of every keyframe's level-0 images. A camera with lens distortion gets
+  // its keyframes undistorted (Undistorter: colour bilinearly, depth and labels by nearest
+  // neighbour, computed once) and the map lives in the undistorted pinhole twin: camera() is
+  // that twin, renders are pinhole renders with the same intrinsics, and the pixels outside the
+  // undistorted image take part in no loss. Training with a loss mask runs on the CPU (the CUDA
+  // trainer takes none yet; a warning says so).
   GaussianMapper(const PinholeCamera& camera, const GaussianMapperOptions& options);
   ~GaussianMapper();
 
+  // The pinhole the map is trained and rendered in (the input camera without distortion).
   const PinholeCamera& camera() const { return camera_; }
+  // Whether keyframe images are undistorted on the way in.
+  bool undistorts() const { return undistorter_ != nullptr; }
   const GaussianMapperOptions& options() const { return options_; }
   // The device it runs on (options().device resolved: kCpu or kCuda).
   ComputeDevice device() const {
@@ -311,6 +320,7 @@ class GaussianMapper {
     if (trainer_ != nullptr) newest_ = Newest::kHost;
   }
 
+  std::unique_ptr<Undistorter> undistorter_;  // null for an undistorted input camera
   PinholeCamera camera_;
   GaussianMapperOptions options_;
   // Mutable: the host copies of what a resident trainer may hold newer; const readers

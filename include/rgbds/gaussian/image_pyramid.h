@@ -16,6 +16,9 @@ struct ImagePyramidInput {
   cv::Mat depth;         // CV_32FC1 metres; <= 0 or not finite = no measurement; may be empty
   cv::Mat semantic_rgb;  // CV_8UC3 or CV_32FC3 semantic colour, like rgb; may be empty
   cv::Mat semantic_ids;  // CV_16UC1 class ids; may be empty
+  // CV_8UC1, non-zero where the pixels are real (e.g. Undistorter::mask()); empty = all are.
+  // The pixels outside take part in no training loss.
+  cv::Mat mask = cv::Mat();
 };
 
 struct ImagePyramidOptions {
@@ -33,6 +36,7 @@ struct ImagePyramidLevel {
   FloatImage depth;      // [1, H, W] metres, 0 where no valid input pixel falls; empty if no input
   FloatImage semantic;   // [3, H, W] semantic colour in [0, 1]; empty if no input
   cv::Mat semantic_ids;  // CV_16UC1 [H, W] class ids; empty if no input
+  FloatImage mask;       // [1, H, W] 1 where valid, 0 where not; empty if no input mask
 };
 
 // RGB, depth and semantic pyramids of one keyframe, built together once, with the intrinsics of
@@ -53,6 +57,8 @@ struct ImagePyramidLevel {
 //          too), 0 where none is valid, so holes neither drag depth towards 0 nor spread.
 //   class ids: the id with the largest covered area; ties go to the smaller id. No id is special
 //          (0 = void competes like any other).
+//   mask: 1 where every level-0 pixel of the footprint is valid, 0 elsewhere (a coarse pixel
+//          that mixes in an invalid one is invalid).
 class ImagePyramid {
  public:
   ImagePyramid() = default;

@@ -121,13 +121,23 @@ class TrainingLoss {
   // semantic images of a switched-off term, are left empty: a zero gradient). The rendered
   // depth is used as the rasterizer gives it (sum T a z, not divided by alpha). Throws
   // rgbds::Error for missing or mismatched images.
+  //
+  // `mask` ([1,H,W], 1 = valid, 0 = not; empty = every pixel valid, e.g. ImagePyramidLevel::mask)
+  // takes the pixels outside out of every term: the rendered colour and semantic images take the
+  // target's values there (so the L1 terms see no difference and the SSIM windows no foreign
+  // values), the depth target is taken as missing there, the L1 and 1 - SSIM means are rescaled
+  // to the valid pixels' count, and the gradients are zero there. Changing the rendered image
+  // outside the mask changes no term and no gradient.
   TrainingLossTerms Evaluate(const RenderOutput& rendered, const FloatImage& target_rgb,
                              const FloatImage& target_depth, const FloatImage& target_semantic,
-                             RenderOutputGradients* gradients);
+                             RenderOutputGradients* gradients, const FloatImage& mask = {});
 
  private:
   TrainingLossOptions options_;
   SsimEvaluator ssim_;
+  // Masked evaluations: the rendered images with the targets pasted outside the mask, and the
+  // masked depth target (reused buffers).
+  FloatImage masked_rgb_, masked_semantic_, masked_depth_;
 };
 
 }  // namespace rgbds

@@ -44,6 +44,13 @@ void CheckColourPair(const cv::Mat& rendered, const cv::Mat& reference) {
   CheckColourImage(reference, "reference");
 }
 
+void CheckMask(const cv::Mat& mask, const cv::Mat& reference, const char* metric) {
+  RGBDS_CHECK(mask.type() == CV_8UC1, "{} mask is {}, expected 8-bit single-channel", metric,
+              DescribeImageType(mask));
+  RGBDS_CHECK(mask.size() == reference.size(), "{} mask is {}x{}, expected {}x{} like the images",
+              metric, mask.cols, mask.rows, reference.cols, reference.rows);
+}
+
 // Row `row` of a checked colour image on the [0, 1] scale, channels interleaved (3 * cols values).
 void ReadUnitRow(const cv::Mat& image, int row, double* out) {
   const int count = kChannels * image.cols;
@@ -126,8 +133,12 @@ void Correlate(const std::vector<double>& taps, const double* __restrict in, int
 // Mean over the "valid" positions (windows entirely inside the padded planes) of the SSIM map of
 // two channels. The separable Gaussian runs horizontally on each input row as it is read, and
 // vertically over a ring of the last taps.size() filtered rows, so memory stays a few rows.
+// `mask` (CV_8UC1 of the unpadded image, or empty): only the map positions whose window centre
+// is a non-zero mask pixel count; `centre_offset` = radius - padding maps an output position to
+// its centre pixel.
 double MeanChannelSsim(const PaddedChannel& x, const PaddedChannel& y,
-                       const std::vector<double>& taps, double c1, double c2) {
+                       const std::vector<double>& taps, double c1, double c2, const cv::Mat& mask,
+                       int centre_offset) {
   const int window = static_cast<int>(taps.size());
   const int in_cols = x.cols();
   const int out_cols = in_cols - window + 1;
@@ -161,6 +172,7 @@ double MeanChannelSsim(const PaddedChannel& x, const PaddedChannel& y,
 
   for (int row = 0; row < window - 1; ++row) filter_row_horizontally(row);
   double sum = 0.0;
+  std::size_t counted = 0;
   for (int out_row = 0; out_row < out_rows; ++out_row) {
     filter_row_horizontally(out_row + window - 1);
     for (int m = 0; m < kMoments; ++m) {
@@ -179,18 +191,23 @@ double MeanChannelSsim(const PaddedChannel& x, const PaddedChannel& y,
     const double* mean_xx = mean_y + out_cols;
     const double* mean_yy = mean_xx + out_cols;
     const double* mean_xy = mean_yy + out_cols;
+    const std::uint8_t* mask_row =
+        mask.empty() ? nullptr : mask.ptr<std::uint8_t>(out_row + centre_offset) + centre_offset;
     double row_sum = 0.0;
     for (int j = 0; j < out_cols; ++j) {
+      if (mask_row != nullptr && mask_row[j] == 0) continue;
       const double variance_x = mean_xx[j] - mean_x[j] * mean_x[j];
       const double variance_y = mean_yy[j] - mean_y[j] * mean_y[j];
       const double covariance = mean_xy[j] - mean_x[j] * mean_y[j];
       row_sum +=
           ((2.0 * mean_x[j] * mean_y[j] + c1) * (2.0 * covariance + c2)) /
           ((mean_x[j] * mean_x[j] + mean_y[j] * mean_y[j] + c1) * (variance_x + variance_y + c2));
+      ++counted;
     }
     sum += row_sum;
   }
-  return sum / (static_cast<double>(out_rows) * out_cols);
+  return counted == 0 ? std::numeric_limits<double>::quiet_NaN()
+                      : sum / static_cast<double>(counted);
 }
 
 }  // namespace
@@ -202,13 +219,7 @@ double PsnrFromMse(double mse) {
 
 PsnrResult ComputePsnr(const cv::Mat& rendered, const cv::Mat& reference, const cv::Mat& mask) {
   CheckColourPair(rendered, reference);
-  if (!mask.empty()) {
-    RGBDS_CHECK(mask.type() == CV_8UC1, "PSNR mask is {}, expected 8-bit single-channel",
-                DescribeImageType(mask));
-    RGBDS_CHECK(mask.size() == reference.size(),
-                "PSNR mask is {}x{}, expected {}x{} like the images", mask.cols, mask.rows,
-                reference.cols, reference.rows);
-  }
+  if (!mask.empty()) CheckMask(mask, reference, "PSNR");
 
   std::vector<double> rendered_row(static_cast<std::size_t>(kChannels) * reference.cols);
   std::vector<double> reference_row(rendered_row.size());
@@ -262,9 +273,11 @@ void SsimOptions::Check() const {
               "SSIM data_range is {}, expected a positive number", data_range);
 }
 
-double ComputeSsim(const cv::Mat& rendered, const cv::Mat& reference, const SsimOptions& options) {
+double ComputeSsim(const cv::Mat& rendered, const cv::Mat& reference, const SsimOptions& options,
+                   const cv::Mat& mask) {
   options.Check();
   CheckColourPair(rendered, reference);
+  if (!mask.empty()) CheckMask(mask, reference, "SSIM");
   const int window = 2 * options.window_radius + 1;
   const bool valid = options.border == SsimBorder::kValid;
   RGBDS_CHECK(!valid || (reference.cols >= window && reference.rows >= window),
@@ -280,8 +293,9 @@ double ComputeSsim(const cv::Mat& rendered, const cv::Mat& reference, const Ssim
   const int padding = valid ? 0 : options.window_radius;
   double sum = 0.0;
   for (int c = 0; c < kChannels; ++c) {
-    sum += MeanChannelSsim(PaddedChannel(rendered, c, padding),
-                           PaddedChannel(reference, c, padding), taps, c1, c2);
+    sum +=
+        MeanChannelSsim(PaddedChannel(rendered, c, padding), PaddedChannel(reference, c, padding),
+                        taps, c1, c2, mask, options.window_radius - padding);
   }
   return sum / kChannels;
 }

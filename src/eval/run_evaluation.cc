@@ -14,6 +14,7 @@
 #include "rgbds/eval/semantic_metrics.h"
 #include "rgbds/eval/timing_summary.h"
 #include "rgbds/io/association.h"
+#include "rgbds/io/undistortion.h"
 
 namespace rgbds {
 namespace {
@@ -179,25 +180,43 @@ double HalfSmallestColourDistance(const SemanticPalette& palette, const std::vec
   return 0.5 * smallest;
 }
 
+// `undistorter` (null for an undistorted camera): the renders are pinhole images of the
+// undistorted camera, so the ground truth is undistorted alike and the pixels without a source
+// are left out (colour metrics through the mask, depth as missing, labels as void).
 FrameScores ScoreFrame(const RunFolder& run, const Dataset& dataset, std::size_t index,
                        const RunEvaluationOptions& options, LpipsModel* lpips,
-                       std::size_t* unknown_colour_pixels) {
+                       const Undistorter* undistorter, std::size_t* unknown_colour_pixels) {
   FrameScores scores;
   const cv::Mat rendered_rgb = run.LoadRgbRender(index);
   const cv::Mat rendered_depth = run.LoadDepthRender(index, options.png_depth_factor);
   const cv::Mat rendered_semantic = run.LoadSemanticRender(index);
   if (rendered_rgb.empty() && rendered_depth.empty() && rendered_semantic.empty()) return scores;
-  const FrameData frame = dataset.Load(index);
+  FrameData frame = dataset.Load(index);
+  cv::Mat mask;
+  if (undistorter != nullptr) {
+    frame.rgb = undistorter->Colour(frame.rgb);
+    frame.depth = undistorter->Nearest(frame.depth);                // 0 outside: no measurement
+    frame.semantic_ids = undistorter->Nearest(frame.semantic_ids);  // 0 outside: void
+    mask = undistorter->mask();
+  }
   const cv::Mat valid_depth = ValidDepthMask(frame.depth);
   if (!rendered_rgb.empty()) {
     scores.has_rgb = true;
-    scores.psnr = ComputePsnr(rendered_rgb, frame.rgb);
+    scores.psnr = ComputePsnr(rendered_rgb, frame.rgb, mask);
     scores.psnr_valid_depth = ComputePsnr(rendered_rgb, frame.rgb, valid_depth);
     SsimOptions ssim_options;
-    scores.ssim = ComputeSsim(rendered_rgb, frame.rgb, ssim_options);
+    scores.ssim = ComputeSsim(rendered_rgb, frame.rgb, ssim_options, mask);
     ssim_options.border = SsimBorder::kZeroPadded;
-    scores.ssim_zero_padded = ComputeSsim(rendered_rgb, frame.rgb, ssim_options);
-    if (lpips != nullptr) scores.lpips = lpips->Distance(rendered_rgb, frame.rgb);
+    scores.ssim_zero_padded = ComputeSsim(rendered_rgb, frame.rgb, ssim_options, mask);
+    if (lpips != nullptr) {
+      // LPIPS has no mask: outside it the render is given the reference's pixels.
+      cv::Mat compared = rendered_rgb;
+      if (!mask.empty() && rendered_rgb.type() == frame.rgb.type()) {
+        compared = rendered_rgb.clone();
+        frame.rgb.copyTo(compared, mask == 0);
+      }
+      scores.lpips = lpips->Distance(compared, frame.rgb);
+    }
   }
   if (!rendered_depth.empty()) scores.depth = ComputeDepthL1(rendered_depth, frame.depth);
   if (!rendered_semantic.empty() && !frame.semantic_ids.empty()) {
@@ -296,6 +315,30 @@ RunEvaluation EvaluateRun(const RunFolder& run, const Dataset& dataset,
       TrajectoryJson(EvaluateTrajectory(run.trajectory(), reference, trajectory_options));
   metrics["timing"] = TimingJson(run);
 
+  // A distorted camera: renders and ground truth are compared in its undistorted pinhole twin.
+  std::optional<Undistorter> undistorter;
+  const PinholeCamera& camera = dataset.camera();
+  if (!camera.distortion().IsZero()) {
+    undistorter.emplace(camera);
+    const Distortion& d = camera.distortion();
+    const std::size_t pixels = static_cast<std::size_t>(camera.width()) * camera.height();
+    metrics["undistortion"] = {
+        {"applied", true},
+        {"k1", d.k1},
+        {"k2", d.k2},
+        {"p1", d.p1},
+        {"p2", d.p2},
+        {"k3", d.k3},
+        {"masked_pixels", pixels - undistorter->valid_pixels()},
+        {"pixels", pixels},
+        {"note",
+         "renders are pinhole images of the undistorted camera; the ground truth is undistorted "
+         "alike (colour bilinearly, depth and labels by nearest neighbour) and the pixels without "
+         "a source are left out of every image metric"}};
+  } else {
+    metrics["undistortion"] = {{"applied", false}};
+  }
+
   nlohmann::json images = nlohmann::json::object();
   if (!run.has_renders()) {
     metrics["images"] = nullptr;
@@ -324,8 +367,9 @@ RunEvaluation EvaluateRun(const RunFolder& run, const Dataset& dataset,
     std::size_t unknown_colour_pixels = 0;
     // Each frame is loaded and scored once, whatever number of protocols include it.
     for (const auto& [frame, protocol_indices] : protocols_of_frame) {
-      const FrameScores scores = ScoreFrame(run, dataset, frame, options, lpips ? &*lpips : nullptr,
-                                            &unknown_colour_pixels);
+      const FrameScores scores =
+          ScoreFrame(run, dataset, frame, options, lpips ? &*lpips : nullptr,
+                     undistorter ? &*undistorter : nullptr, &unknown_colour_pixels);
       for (std::size_t p : protocol_indices) {
         ProtocolAccumulator& accumulator = accumulators[p];
         if (!scores.has_rgb) {

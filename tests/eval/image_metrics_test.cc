@@ -270,6 +270,31 @@ TEST(Ssim, RandomImageAgainstANoisyCopyMatchesBruteForceForBothBorders) {
             1e-4);
 }
 
+// A mask leaves window centres out of the mean, not pixels out of the windows: images that
+// differ only in a block give SSIM 1 once every centre whose window reaches the block is masked,
+// and less than 1 when only the block itself is.
+TEST(Ssim, MaskedCentresAreLeftOutOfTheMean) {
+  const cv::Mat reference = RandomImage(40, 32, 3);
+  cv::Mat rendered = reference.clone();
+  rendered(cv::Rect(18, 14, 4, 4)).setTo(cv::Scalar(0, 0, 0));
+  for (SsimBorder border : {SsimBorder::kValid, SsimBorder::kZeroPadded}) {
+    SsimOptions options;
+    options.border = border;
+    cv::Mat reach(32, 40, CV_8UC1, cv::Scalar(255));
+    reach(cv::Rect(18 - 5, 14 - 5, 4 + 10, 4 + 10)).setTo(0);  // the block widened by the radius
+    EXPECT_NEAR(ComputeSsim(rendered, reference, options, reach), 1.0, 1e-12);
+    cv::Mat block(32, 40, CV_8UC1, cv::Scalar(255));
+    block(cv::Rect(18, 14, 4, 4)).setTo(0);
+    const double masked_block = ComputeSsim(rendered, reference, options, block);
+    EXPECT_LT(masked_block, 1.0 - 1e-3);
+    EXPECT_GT(masked_block, ComputeSsim(rendered, reference, options));
+    // An all-valid mask is no mask.
+    EXPECT_EQ(ComputeSsim(rendered, reference, options, cv::Mat(32, 40, CV_8UC1, cv::Scalar(1))),
+              ComputeSsim(rendered, reference, options));
+  }
+  EXPECT_THROW(ComputeSsim(rendered, reference, SsimOptions(), cv::Mat(10, 10, CV_8UC1)), Error);
+}
+
 TEST(Ssim, RejectsImagesSmallerThanTheWindowOnlyForTheValidBorder) {
   const cv::Mat small(10, 12, CV_8UC3, cv::Scalar::all(9));
   EXPECT_NE(ErrorMessage([&] {

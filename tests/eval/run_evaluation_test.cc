@@ -15,7 +15,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "expect_error.h"
+#include "rgbds/core/settings.h"
 #include "rgbds/io/image_io.h"
+#include "rgbds/io/undistortion.h"
 
 namespace rgbds {
 namespace {
@@ -189,6 +191,59 @@ TEST_F(RunEvaluationTest, TrajectoryOnlyRunNeedsNoRenders) {
   EXPECT_TRUE(evaluation.metrics["images"].is_null());
   EXPECT_NE(evaluation.metrics["images_note"].get<std::string>().find("no renders/"),
             std::string::npos);
+}
+
+// A camera with lens distortion: the renders are pinhole images of its undistorted twin, so the
+// ground truth is undistorted before the comparison and the pixels without a source are left
+// out; metrics.json says so.
+TEST_F(RunEvaluationTest, ADistortedCameraIsEvaluatedInItsUndistortedTwin) {
+  const Settings settings = ParseSettings(R"(%YAML:1.0
+File.version: "1.0"
+Camera.type: "PinHole"
+Camera1.fx: 16.0
+Camera1.fy: 16.0
+Camera1.cx: 15.5
+Camera1.cy: 11.5
+Camera1.k1: 0.3
+Camera1.k2: 0.0
+Camera1.p1: 0.0
+Camera1.p2: 0.0
+Camera.width: 32
+Camera.height: 24
+Camera.fps: 30
+RGBD.DepthMapFactor: 1000.0
+)",
+                                          "distorted.yaml");
+  DatasetOpenOptions open;
+  open.settings = &settings;
+  const std::unique_ptr<Dataset> dataset = OpenDataset(dataset_dir_, open);
+  const Undistorter undistorter(dataset->camera());
+  ASSERT_GT(kWidth * kHeight - undistorter.valid_pixels(), 0u);
+  // Renders: the undistorted ground truth, 10 grey levels brighter inside the mask, garbage
+  // outside it.
+  for (int i = 0; i < kFrames; ++i) {
+    const cv::Mat truth = undistorter.Colour(dataset->Load(i).rgb);
+    cv::Mat rendered = truth + cv::Scalar(10, 10, 10);
+    rendered.setTo(cv::Scalar(255, 0, 255), undistorter.mask() == 0);
+    WriteRgbImage(run_dir_ / "renders" / ("rgb_" + std::to_string(i) + ".png"), rendered);
+  }
+  const RunEvaluation evaluation = EvaluateRun(RunFolder::Read(run_dir_), *dataset);
+  const nlohmann::json& undistortion = evaluation.metrics["undistortion"];
+  EXPECT_TRUE(undistortion["applied"].get<bool>());
+  EXPECT_EQ(undistortion["masked_pixels"].get<std::size_t>(),
+            kWidth * kHeight - undistorter.valid_pixels());
+  EXPECT_DOUBLE_EQ(undistortion["k1"].get<double>(), 0.3);
+  const double expected_psnr = 10.0 * std::log10(255.0 * 255.0 / 100.0);
+  const nlohmann::json& every5 = evaluation.metrics["images"]["every-5"];
+  EXPECT_NEAR(every5["psnr_db"].get<double>(), expected_psnr, 1e-9);
+  // The undistorted depth is missing outside the mask (and where the input had none).
+  EXPECT_NEAR(every5["depth_l1_cm"].get<double>(), 1.0, 1e-4);
+
+  // An undistorted camera records that nothing was undistorted.
+  const std::unique_ptr<Dataset> plain = OpenDataset(dataset_dir_);
+  EXPECT_FALSE(EvaluateRun(RunFolder::Read(run_dir_), *plain)
+                   .metrics["undistortion"]["applied"]
+                   .get<bool>());
 }
 
 TEST_F(RunEvaluationTest, BadInputIsAnErrorNamingIt) {

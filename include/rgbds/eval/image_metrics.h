@@ -90,9 +90,11 @@ struct SsimOptions {
 // Mean SSIM of `rendered` against `reference`, computed in double precision with a separable
 // Gaussian filter. 1 for identical images. For two constant images a and b (on [0, 1]) and
 // kValid it is (2ab + C1) / (a^2 + b^2 + C1). Throws rgbds::Error for kValid on an image smaller
-// than the window.
+// than the window. `mask` (CV_8UC1, the images' size; empty = every pixel): the mean is over the
+// map positions whose window centre is a non-zero mask pixel (NaN when none is); the windows
+// themselves are unchanged.
 double ComputeSsim(const cv::Mat& rendered, const cv::Mat& reference,
-                   const SsimOptions& options = SsimOptions());
+                   const SsimOptions& options = SsimOptions(), const cv::Mat& mask = cv::Mat());
 
 // ---------------------------------------------------------------------------------------------
 // Depth

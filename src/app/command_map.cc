@@ -162,12 +162,12 @@ std::string ProgressDetails(const GaussianMapperStats& stats, std::size_t keyfra
 }
 
 void WriteTiming(const std::filesystem::path& path, const GaussianMapperStats& stats,
-                 std::size_t frames, double wall_seconds, std::optional<double> peak_memory_mb) {
-  nlohmann::json timing = {{"mapping_iterations", stats.iterations},
-                           {"mapping_seconds", stats.training_seconds},
-                           {"keyframes_mapped", stats.keyframes},
-                           {"frames", frames},
-                           {"wall_seconds", wall_seconds}};
+                 std::size_t frames, double wall_seconds, std::optional<double> peak_memory_mb,
+                 ExposureMode exposure) {
+  nlohmann::json timing = {
+      {"mapping_iterations", stats.iterations}, {"mapping_seconds", stats.training_seconds},
+      {"keyframes_mapped", stats.keyframes},    {"frames", frames},
+      {"wall_seconds", wall_seconds},           {"exposure", ExposureModeName(exposure)}};
   if (peak_memory_mb) timing["peak_memory_mb"] = *peak_memory_mb;
   WriteFileAtomically(path, [&timing](std::ostream& file) { file << timing.dump(2) << "\n"; });
 }
@@ -277,9 +277,20 @@ int RunMap(const MapArguments& arguments) {
     for (std::size_t index = 0; index < frames; ++index) {
       if (poses[index] && index % arguments.render_every == 0) render_frames.push_back(index);
     }
+    // Keyframe ids are frame indices here.
+    std::vector<std::pair<std::uint32_t, std::size_t>> keyframe_frames;
+    for (const GaussianKeyframeState& keyframe : final_map.KeyframeStates()) {
+      keyframe_frames.emplace_back(keyframe.id, keyframe.id);
+    }
+    const bool exposure = final_map.options().exposure.mode != ExposureMode::kOff;
     RenderOutput output;
     for (const std::size_t index : render_frames) {
       final_map.Render(dataset->camera(), *poses[index], &output);
+      if (exposure) {
+        if (const auto nearest = GaussianMapper::NearestKeyframe(keyframe_frames, index)) {
+          final_map.ApplyExposure(*nearest, &output);
+        }
+      }
       WriteRenderedFrame(renders_dir, index, output, effective_settings.rgbd.depth_map_factor);
       ++rendered;
       PrintProgress("render", rendered, render_frames.size());
@@ -289,7 +300,7 @@ int RunMap(const MapArguments& arguments) {
   WriteTumTrajectory(out_dir / "keyframes.txt", keyframes);
   const std::optional<double> peak_memory_mb = PeakResidentMegabytes();
   WriteTiming(out_dir / "timing.json", stats, trajectory.size(), SecondsSince(start),
-              peak_memory_mb);
+              peak_memory_mb, mapper_options.exposure.mode);
   fmt::print(
       "map: wrote gaussians.ply, gaussians_semantic.ply, trajectory.txt, keyframes.txt, "
       "timing.json and {} rendered frame{} to {}\n",

@@ -457,14 +457,23 @@ int RunRun(const RunArguments& arguments) {
   if (system.has_gaussian_map()) {
     const std::vector<std::pair<std::size_t, Pose>> poses =
         TrackedFramePoses(trajectory, *dataset, frames_read);
+    const std::vector<std::pair<std::uint32_t, std::size_t>> keyframe_frames =
+        system.GaussianKeyframeFrames();
     system.WithGaussianMap([&](GaussianMapper& map) {
       map.Export(out_dir);
       std::size_t to_render = 0;
       for (const auto& [index, pose] : poses) to_render += index % arguments.render_every == 0;
+      const bool exposure = map.options().exposure.mode != ExposureMode::kOff;
       RenderOutput output;
       for (const auto& [index, T_world_cam] : poses) {
         if (index % arguments.render_every != 0) continue;
         map.Render(dataset->camera(), T_world_cam, &output);
+        // Shown with the exposure of the keyframe nearest in time (never fitted to this frame).
+        if (exposure) {
+          if (const auto nearest = GaussianMapper::NearestKeyframe(keyframe_frames, index)) {
+            map.ApplyExposure(*nearest, &output);
+          }
+        }
         WriteRenderedFrame(renders_dir, index, output, effective.rgbd.depth_map_factor);
         PrintProgress("render", ++rendered, to_render);
       }
@@ -503,7 +512,8 @@ int RunRun(const RunArguments& arguments) {
       {"frames_read", frames_read},
       {"frames_dropped", frames_dropped},
       {"realtime", arguments.realtime},
-      {"device", DeviceDescription(device)}};
+      {"device", DeviceDescription(device)},
+      {"exposure", ExposureModeName(options.gaussian.exposure.mode)}};
   const std::optional<double> peak_memory_mb = PeakResidentMegabytes();
   if (peak_memory_mb) timing["peak_memory_mb"] = *peak_memory_mb;
   if (result.loop_closing) {

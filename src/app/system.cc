@@ -382,6 +382,15 @@ bool System::has_gaussian_map() const {
   return gaussian_thread_ != nullptr || inline_gaussian_ != nullptr;
 }
 
+std::vector<std::pair<std::uint32_t, std::size_t>> System::GaussianKeyframeFrames() const {
+  const std::lock_guard<std::mutex> lock(keyframe_frames_mutex_);
+  std::vector<std::pair<std::uint32_t, std::size_t>> frames;
+  for (const auto& [id, origin] : keyframe_frames_) {
+    if (!origin.of_continued_map) frames.emplace_back(id, origin.frame_index);
+  }
+  return frames;
+}
+
 void System::SetFrameLoaders(FrameLoader run_frames, FrameLoader map_frames) {
   if (!has_gaussian_map()) return;
   RGBDS_CHECK(run_frames != nullptr,

@@ -217,6 +217,7 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.densifyInterval", &gaussian->densify_interval);
   reader.Read("Gaussian.densifyGradient", &gaussian->densify_gradient);
   reader.Read("Gaussian.pruneOpacity", &gaussian->prune_opacity);
+  reader.Read("Gaussian.exposure", &gaussian->exposure);
 }
 
 void ParseEval(KeyReader& reader, EvalOptions* eval) {
@@ -333,6 +334,8 @@ void GaussianOptions::Check() const {
               densify_gradient);
   RGBDS_CHECK(prune_opacity >= 0.0 && prune_opacity < 1.0,
               "key 'Gaussian.pruneOpacity' is {}, expected an opacity in [0, 1)", prune_opacity);
+  RGBDS_CHECK(exposure == "off" || exposure == "global" || exposure == "channel",
+              "key 'Gaussian.exposure' is '{}', expected off, global or channel", exposure);
 }
 
 void EvalOptions::Check() const {

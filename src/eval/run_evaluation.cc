@@ -314,6 +314,14 @@ RunEvaluation EvaluateRun(const RunFolder& run, const Dataset& dataset,
   metrics["trajectory"] =
       TrajectoryJson(EvaluateTrajectory(run.trajectory(), reference, trajectory_options));
   metrics["timing"] = TimingJson(run);
+  const std::string exposure =
+      run.timing() && run.timing()->exposure ? *run.timing()->exposure : std::string("off");
+  metrics["exposure"] = {{"mode", exposure}};
+  if (exposure != "off") {
+    metrics["exposure"]["note"] =
+        "each render is shown with the exposure (gain, bias) of the keyframe nearest in time; "
+        "a keyframe's own render uses its own, and no exposure is fitted to an evaluation image";
+  }
 
   // A distorted camera: renders and ground truth are compared in its undistorted pinhole twin.
   std::optional<Undistorter> undistorter;

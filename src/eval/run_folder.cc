@@ -86,6 +86,14 @@ RunTiming ReadTiming(const std::filesystem::path& path) {
   timing.frames = OptionalNumber(json, "frames", path);
   timing.wall_seconds = OptionalNumber(json, "wall_seconds", path);
   timing.peak_memory_mb = OptionalNumber(json, "peak_memory_mb", path);
+  if (json.contains("exposure") && !json["exposure"].is_null()) {
+    const nlohmann::json& exposure = json["exposure"];
+    RGBDS_CHECK(exposure.is_string() &&
+                    (exposure == "off" || exposure == "global" || exposure == "channel"),
+                "{}: 'exposure' is {}, expected \"off\", \"global\" or \"channel\"", path.string(),
+                exposure.dump());
+    timing.exposure = exposure.get<std::string>();
+  }
   if (json.contains("mapping_timeline") && !json["mapping_timeline"].is_null()) {
     timing.mapping_timeline = ReadMappingTimeline(json["mapping_timeline"], path);
   }

@@ -8,7 +8,7 @@ rgbds_library(rgbds_gaussian
     gaussian_ply.cc ply_header.cc render_images.cc
     gaussian_mapping_thread.cc
     gaussian_mapper.cc gaussian_mapper_densify.cc gaussian_mapper_state.cc gaussian_map_io.cc
-    view_culler.cc
+    view_culler.cc exposure.cc
   PUBLIC_DEPS rgbds_core rgbds_io glm::glm
   PRIVATE_DEPS OpenMP::OpenMP_CXX)
 # The rasterizer's compositing loops: without -fno-trapping-math GCC will not if-convert their

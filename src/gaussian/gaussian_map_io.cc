@@ -1,6 +1,7 @@
 #include "rgbds/gaussian/gaussian_map_io.h"
 
 #include <algorithm>
+#include <cmath>
 #include <unordered_set>
 #include <utility>
 
@@ -12,7 +13,39 @@ namespace rgbds {
 namespace {
 
 constexpr BinaryFileKind kGaussianMapKind{
-    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 2};
+    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 3};
+
+// Version 3 adds each keyframe's exposure (gain, bias, Adam moments and step count) after its
+// counters; earlier versions read as identity exposures.
+constexpr std::size_t kExposureBytes = (3 + 3 + 6 + 6) * 4 + 8;
+
+void WriteExposure(const Exposure& exposure, BinaryFileWriter* out) {
+  for (float value : exposure.gain) out->F32(value);
+  for (float value : exposure.bias) out->F32(value);
+  for (float value : exposure.first) out->F32(value);
+  for (float value : exposure.second) out->F32(value);
+  out->I64(exposure.steps);
+}
+
+Exposure ReadExposure(BinaryFileReader* in, std::uint32_t keyframe) {
+  Exposure exposure;
+  for (float& value : exposure.gain) value = in->F32();
+  for (float& value : exposure.bias) value = in->F32();
+  for (float& value : exposure.first) value = in->F32();
+  for (float& value : exposure.second) value = in->F32();
+  exposure.steps = in->I64();
+  for (int c = 0; c < 3; ++c) {
+    if (!(std::isfinite(exposure.gain[c]) && exposure.gain[c] > 0.0f) ||
+        !std::isfinite(exposure.bias[c])) {
+      in->Fail(
+          "keyframe {} has exposure gain {} and bias {}, expected a finite gain > 0 and a "
+          "finite bias",
+          keyframe, exposure.gain[c], exposure.bias[c]);
+    }
+  }
+  if (exposure.steps < 0) in->Fail("keyframe {} has {} exposure steps", keyframe, exposure.steps);
+  return exposure;
+}
 
 static_assert(sizeof(long long) == sizeof(std::int64_t), "iterations are saved as int64");
 
@@ -107,7 +140,8 @@ GaussianMapData ReadHead(BinaryFileReader* in) {
 
 void ReadRest(BinaryFileReader* in, GaussianMapData* data) {
   const std::size_t n = data->model.size();
-  const std::size_t keyframes = in->Count(4 + 12 * 8 + 3 * 8);
+  const std::size_t keyframes =
+      in->Count(4 + 12 * 8 + 3 * 8 + (in->version() >= 3 ? kExposureBytes : 0));
   std::unordered_set<std::uint32_t> ids;
   for (std::size_t k = 0; k < keyframes; ++k) {
     GaussianKeyframeState keyframe;
@@ -123,6 +157,7 @@ void ReadRest(BinaryFileReader* in, GaussianMapData* data) {
     keyframe.uses = in->I64();
     keyframe.last_used = in->I64();
     keyframe.added_at = in->I64();
+    if (in->version() >= 3) keyframe.exposure = ReadExposure(in, keyframe.id);
     if (!ids.insert(keyframe.id).second) in->Fail("keyframe {} appears twice", keyframe.id);
     data->keyframes.push_back(keyframe);
   }
@@ -183,6 +218,7 @@ GaussianMapInfo WriteGaussianMap(const GaussianMapper& mapper, std::ostream& out
     writer.I64(keyframe.uses);
     writer.I64(keyframe.last_used);
     writer.I64(keyframe.added_at);
+    WriteExposure(keyframe.exposure, &writer);
   }
   writer.Bool(true);
   writer.I64(state.iterations);

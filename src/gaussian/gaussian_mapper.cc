@@ -101,6 +101,7 @@ GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions&
   options.loss.use_semantic = settings.use_semantic;
   options.loss.depth_weight = static_cast<float>(settings.depth_weight);
   options.loss.semantic_weight = static_cast<float>(settings.semantic_weight);
+  options.exposure.mode = ParseExposureMode(settings.exposure, "key 'Gaussian.exposure'");
   return options;
 }
 
@@ -120,6 +121,7 @@ void GaussianMapperOptions::Check() const {
   loss.Check();
   adam.Check();
   rasterizer.Check();
+  exposure.Check();
 }
 
 namespace {
@@ -165,7 +167,13 @@ GaussianMapper::GaussianMapper(const PinholeCamera& camera, const GaussianMapper
         static_cast<std::size_t>(camera.width()) * camera.height() - undistorter_->valid_pixels(),
         static_cast<std::size_t>(camera.width()) * camera.height());
   }
-  if (cuda && undistorter_ == nullptr) {
+  if (cuda && options_.exposure.mode != ExposureMode::kOff) {
+    spdlog::warn(
+        "Gaussian mapper: exposure compensation ({}) is not in the CUDA trainer yet: training on "
+        "the CPU",
+        ExposureModeName(options_.exposure.mode));
+  }
+  if (cuda && undistorter_ == nullptr && options_.exposure.mode == ExposureMode::kOff) {
     trainer_ = MakeCudaTrainer(options_);
   } else {
     rasterizer_ = MakeCpuRasterizer(options_.rasterizer);
@@ -460,9 +468,17 @@ TrainingLossTerms GaussianMapper::TrainOn(Keyframe& keyframe, int level_index) {
     newest_ = Newest::kDevice;
   } else if (model_.size() > 0) {
     ForwardCulled(view, &render_);
+    const bool exposure = options_.exposure.mode != ExposureMode::kOff;
+    if (exposure) {
+      raw_rgb_ = render_.rgb;
+      keyframe.exposure.Apply(&render_.rgb);
+    }
     const int variant = (level.depth.empty() ? 0 : 1) | (level.semantic.empty() ? 0 : 2);
     terms = losses_[variant]->Evaluate(render_, level.rgb, level.depth, level.semantic,
                                        &output_gradients_, level.mask);
+    // Steps the keyframe's transform and turns the colour gradient into the raw render's.
+    if (exposure)
+      StepExposure(options_.exposure, raw_rgb_, &output_gradients_.rgb, &keyframe.exposure);
     // Between iterations the gradient arrays are all zero (the rows of the last one are cleared
     // after its step), so resizing them keeps them zero whatever the model did meanwhile.
     if (gradients_.position_x.size() != model_.size()) {

@@ -19,12 +19,38 @@ namespace rgbds {
 using mapper_internal::CheckKeyframePose;
 using mapper_internal::Logit;
 
+const Exposure& GaussianMapper::KeyframeExposure(std::uint32_t id) const {
+  return FindKeyframe(id).exposure;
+}
+
+void GaussianMapper::ApplyExposure(std::uint32_t id, RenderOutput* output) const {
+  RGBDS_CHECK(output != nullptr, "Gaussian mapper: ApplyExposure without an output");
+  FindKeyframe(id).exposure.Apply(&output->rgb);
+}
+
+std::optional<std::uint32_t> GaussianMapper::NearestKeyframe(
+    const std::vector<std::pair<std::uint32_t, std::size_t>>& keyframe_frames, std::size_t frame) {
+  std::optional<std::uint32_t> best;
+  std::size_t best_frame = 0, best_distance = 0;
+  for (const auto& [id, keyframe_frame] : keyframe_frames) {
+    const std::size_t distance =
+        keyframe_frame > frame ? keyframe_frame - frame : frame - keyframe_frame;
+    if (!best || distance < best_distance ||
+        (distance == best_distance && keyframe_frame < best_frame)) {
+      best = id;
+      best_frame = keyframe_frame;
+      best_distance = distance;
+    }
+  }
+  return best;
+}
+
 std::vector<GaussianKeyframeState> GaussianMapper::KeyframeStates() const {
   std::vector<GaussianKeyframeState> states;
   states.reserve(keyframes_.size());
   for (const Keyframe& keyframe : keyframes_) {
-    states.push_back(
-        {keyframe.id, keyframe.T_world_cam, keyframe.uses, keyframe.last_used, keyframe.added_at});
+    states.push_back({keyframe.id, keyframe.T_world_cam, keyframe.uses, keyframe.last_used,
+                      keyframe.added_at, keyframe.exposure});
   }
   return states;
 }
@@ -74,6 +100,7 @@ void GaussianMapper::RestoreKeyframe(const GaussianKeyframeState& state,
   keyframe.uses = state.uses;
   keyframe.last_used = state.last_used;
   keyframe.added_at = state.added_at;
+  keyframe.exposure = state.exposure;
   keyframes_.push_back(std::move(keyframe));
   keyframe_index_[state.id] = keyframes_.size() - 1;
   ReleaseImagesOverBudget(&keyframes_.back());

@@ -112,8 +112,10 @@ TEST(Settings, ReadsProjectSectionsAndRescale) {
       "Dataset.maxTimeDifference: 0.03\nGaussian.pyramidLevels: 2\nGaussian.useSemantic: 0\n"
       "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\nEval.alignment: \"sim3\"\n"
       "Eval.rpeDistanceDelta: 0.5\nEval.rpeAllPairs: 1\nEval.lpipsModel: \"lpips.onnx\"\n"
-      "Gaussian.keyframeImageCacheMB: 100\n";
+      "Gaussian.keyframeImageCacheMB: 100\nGaussian.exposure: \"channel\"\n";
   const Settings settings = ParseSettings(text, "x.yaml");
+  EXPECT_EQ(settings.gaussian.exposure, "channel");
+  EXPECT_EQ(ParseSettings(kOrbSlam3Tum1, "x.yaml").gaussian.exposure, "off");  // the default
   EXPECT_EQ(settings.dataset.layout, "tum");
   EXPECT_DOUBLE_EQ(settings.dataset.max_time_difference, 0.03);
   EXPECT_EQ(settings.gaussian.pyramid_levels, 2);
@@ -158,6 +160,14 @@ TEST(Settings, UnknownKeyIsAWarning) {
   ASSERT_EQ(settings.warnings.size(), 1u);
   EXPECT_NE(settings.warnings[0].find("Gaussian.pyramidLevel"), std::string::npos);
   EXPECT_NE(settings.warnings[0].find("typo.yaml"), std::string::npos);
+}
+
+TEST(Settings, AnUnknownExposureModeIsAnError) {
+  const std::string error = ErrorOf(std::string(kOrbSlam3Tum1) + "Gaussian.exposure: \"auto\"\n");
+  EXPECT_NE(error.find("bad.yaml"), std::string::npos) << error;
+  EXPECT_NE(error.find("'Gaussian.exposure' is 'auto', expected off, global or channel"),
+            std::string::npos)
+      << error;
 }
 
 TEST(Settings, AKeyThatIsAListOrMapIsAnError) {

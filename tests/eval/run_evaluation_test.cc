@@ -246,6 +246,21 @@ RGBD.DepthMapFactor: 1000.0
                    .get<bool>());
 }
 
+TEST_F(RunEvaluationTest, TheRunsExposureModeIsRecordedWithHowRendersUseIt) {
+  const std::unique_ptr<Dataset> dataset = OpenDataset(dataset_dir_);
+  // timing.json of the fixture has no exposure field: an older run, taken as off.
+  EXPECT_EQ(EvaluateRun(RunFolder::Read(run_dir_), *dataset).metrics["exposure"]["mode"], "off");
+  std::ofstream(run_dir_ / "timing.json")
+      << R"({"mapping_iterations": 200, "exposure": "channel"})";
+  const nlohmann::json exposure =
+      EvaluateRun(RunFolder::Read(run_dir_), *dataset).metrics["exposure"];
+  EXPECT_EQ(exposure["mode"], "channel");
+  EXPECT_NE(exposure["note"].get<std::string>().find("keyframe nearest in time"),
+            std::string::npos);
+  std::ofstream(run_dir_ / "timing.json") << R"({"exposure": "auto"})";
+  EXPECT_ERROR_MENTIONS(RunFolder::Read(run_dir_), "timing.json", "'exposure' is \"auto\"");
+}
+
 TEST_F(RunEvaluationTest, BadInputIsAnErrorNamingIt) {
   const std::unique_ptr<Dataset> dataset = OpenDataset(dataset_dir_);
   // A render of the wrong size.

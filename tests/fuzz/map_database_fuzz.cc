@@ -19,8 +19,10 @@ namespace {
 
 // The kinds of src/slam/map_database.cc and src/gaussian/gaussian_map_io.cc.
 constexpr rgbds::BinaryFileKind kSparse{{'R', 'G', 'B', 'D', 'S', 'S', 'P', 'M'}, "sparse map", 1};
+// The Gaussian map at its current version (3: keyframe exposures), so that every field the
+// reader knows is fuzzed.
 constexpr rgbds::BinaryFileKind kGaussian{
-    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 1};
+    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 3};
 
 std::filesystem::path WrapPayload(const char* name, const rgbds::BinaryFileKind& kind,
                                   const std::uint8_t* payload, std::size_t size) {

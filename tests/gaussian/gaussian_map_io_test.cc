@@ -64,7 +64,8 @@ GaussianMapperOptions MapIoOptions() {
   options.threads = 1;
   options.seeding.stride = 4;
   options.densify.interval = 10;
-  options.densify.gradient_threshold = 1e-4f;  // low, so that densification happens
+  options.densify.gradient_threshold = 1e-4f;         // low, so that densification happens
+  options.exposure.mode = ExposureMode::kPerChannel;  // saved and continued with the map
   return options;
 }
 
@@ -133,6 +134,11 @@ void ExpectSameKeyframes(const std::vector<GaussianKeyframeState>& a,
     EXPECT_EQ(a[k].uses, b[k].uses);
     EXPECT_EQ(a[k].last_used, b[k].last_used);
     EXPECT_EQ(a[k].added_at, b[k].added_at);
+    EXPECT_EQ(a[k].exposure.gain, b[k].exposure.gain);
+    EXPECT_EQ(a[k].exposure.bias, b[k].exposure.bias);
+    EXPECT_EQ(a[k].exposure.first, b[k].exposure.first);
+    EXPECT_EQ(a[k].exposure.second, b[k].exposure.second);
+    EXPECT_EQ(a[k].exposure.steps, b[k].exposure.steps);
   }
 }
 
@@ -159,7 +165,12 @@ TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
   EXPECT_EQ(written.iterations, 25);
 
   const GaussianMapData data = ReadGaussianMap(path);
-  EXPECT_EQ(data.info.format_version, 2u);
+  EXPECT_EQ(data.info.format_version, 3u);
+  // The keyframes' exposures were trained (and so are not the identity) and are saved.
+  for (const GaussianKeyframeState& keyframe : data.keyframes) {
+    EXPECT_FALSE(keyframe.exposure.IsIdentity()) << "keyframe " << keyframe.id;
+    EXPECT_GT(keyframe.exposure.steps, 0);
+  }
   EXPECT_EQ(data.info.gaussians, mapper->model().size());
   EXPECT_EQ(data.info.keyframes, 3u);
   EXPECT_EQ(data.info.sh_degree, 0);
@@ -319,11 +330,11 @@ TEST(GaussianMapIo, RefusesTruncatedCorruptForeignAndNewerFiles) {
 
   const fs::path newer = folder / "newer.bin";
   std::vector<std::uint8_t> bumped = bytes;
-  bumped[8] = 3;  // the version field, little-endian
+  bumped[8] = 4;  // the version field, little-endian
   WriteBytes(newer, bumped);
   message = ErrorOf([&] { ReadGaussianMap(newer); });
   ExpectContains(message, newer.string());
-  ExpectContains(message, "version 3 is newer than this build reads (up to 2)");
+  ExpectContains(message, "version 4 is newer than this build reads (up to 3)");
 
   message = ErrorOf([&] { ReadGaussianMap(folder / "missing.bin"); });
   ExpectContains(message, "missing.bin");

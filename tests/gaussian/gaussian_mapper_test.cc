@@ -258,6 +258,70 @@ TEST(GaussianMapper, ADistortedCameraTrainsOnUndistortedKeyframes) {
   EXPECT_GT(psnr_undistorted, psnr_distorted + 2.0);
 }
 
+// Exposure compensation: two keyframes of one view, the second recorded with known per-channel
+// gains. The ratio of the keyframes' fitted gains recovers them, and the renders with each
+// keyframe's exposure fit both recordings better than one colour can without it.
+TEST(GaussianMapper, ExposureRecoversAKnownPerChannelGain) {
+  const cv::Vec3d known(1.10, 0.90, 1.05);
+  const ImagePyramidInput first = PlaneImages(2.0f);
+  ImagePyramidInput second = PlaneImages(2.0f);
+  second.rgb.forEach<cv::Vec3b>([&](cv::Vec3b& pixel, const int*) {
+    for (int c = 0; c < 3; ++c) pixel[c] = cv::saturate_cast<std::uint8_t>(pixel[c] * known[c]);
+  });
+  const auto fit = [&](ExposureMode mode, double* psnr_first, double* psnr_second) {
+    GaussianMapperOptions options = TestOptions();
+    options.seeding.stride = 2;
+    options.exposure.mode = mode;
+    auto mapper = std::make_unique<GaussianMapper>(kCamera, options);
+    mapper->AddKeyframe(0, Pose::Identity(), first);
+    mapper->AddKeyframe(1, Pose::Identity(), second);
+    mapper->Train(600);
+    RenderOutput render;
+    mapper->Render(kCamera, Pose::Identity(), &render);
+    RenderOutput exposed = render;
+    mapper->ApplyExposure(0, &exposed);
+    *psnr_first = Psnr(exposed, first.rgb);
+    exposed = render;
+    mapper->ApplyExposure(1, &exposed);
+    *psnr_second = Psnr(exposed, second.rgb);
+    return mapper;
+  };
+  double on_first = 0.0, on_second = 0.0, off_first = 0.0, off_second = 0.0;
+  const auto mapper = fit(ExposureMode::kPerChannel, &on_first, &on_second);
+  fit(ExposureMode::kOff, &off_first, &off_second);
+  const Exposure& a = mapper->KeyframeExposure(0);
+  const Exposure& b = mapper->KeyframeExposure(1);
+  std::printf(
+      "exposure: gain ratios %.3f %.3f %.3f (known 1.10 0.90 1.05), biases %.3f %.3f "
+      "%.3f / %.3f %.3f %.3f; PSNR with %.2f / %.2f dB, without %.2f / %.2f dB\n",
+      b.gain[0] / a.gain[0], b.gain[1] / a.gain[1], b.gain[2] / a.gain[2], a.bias[0], a.bias[1],
+      a.bias[2], b.bias[0], b.bias[1], b.bias[2], on_first, on_second, off_first, off_second);
+  // Measured: ratios 1.100 0.899 1.049; the worse keyframe's PSNR 24.27 dB with the exposures
+  // against 23.49 without (the stride-2 model's soft checkerboard edges bound both).
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(b.gain[c] / a.gain[c], known[c], 0.01) << "channel " << c;
+  }
+  EXPECT_GT(std::min(on_first, on_second), std::min(off_first, off_second) + 0.4);
+  // Off: every keyframe keeps the identity.
+  GaussianMapperOptions options = TestOptions();
+  GaussianMapper off(kCamera, options);
+  off.AddKeyframe(0, Pose::Identity(), first);
+  off.Train(5);
+  EXPECT_TRUE(off.KeyframeExposure(0).IsIdentity());
+  EXPECT_THROW(off.KeyframeExposure(9), Error);
+}
+
+TEST(GaussianMapper, NearestKeyframeIsTheClosestFrameAndTheEarlierOnATie) {
+  const std::vector<std::pair<std::uint32_t, std::size_t>> keyframes = {{7, 10}, {3, 20}, {9, 40}};
+  EXPECT_EQ(GaussianMapper::NearestKeyframe(keyframes, 0), 7u);
+  EXPECT_EQ(GaussianMapper::NearestKeyframe(keyframes, 14), 7u);
+  EXPECT_EQ(GaussianMapper::NearestKeyframe(keyframes, 15), 7u);  // tie: the earlier frame
+  EXPECT_EQ(GaussianMapper::NearestKeyframe(keyframes, 16), 3u);
+  EXPECT_EQ(GaussianMapper::NearestKeyframe(keyframes, 40), 9u);
+  EXPECT_EQ(GaussianMapper::NearestKeyframe(keyframes, 1000), 9u);
+  EXPECT_FALSE(GaussianMapper::NearestKeyframe({}, 5).has_value());
+}
+
 // Sparse updates step only the Gaussians in view. On one keyframe the set in view stays the same
 // and a Gaussian never in view has zero moments, so the dense optimiser does nothing to it
 // either: the two runs agree bit for bit. With two keyframes that see different parts, the

@@ -141,6 +141,9 @@ class System {
   slam::Map& map() { return *map_; }
   Trajectory EstimatedTrajectory() const;
   Trajectory KeyFrameTrajectory() const;
+  // The Gaussian keyframes made from this run's frames: (keyframe id, frame index) each, for
+  // GaussianMapper::NearestKeyframe.
+  std::vector<std::pair<std::uint32_t, std::size_t>> GaussianKeyframeFrames() const;
   // Runs `function` on the Gaussian map (between two training iterations while mapping runs).
   // Throws without GaussianMapping.
   bool has_gaussian_map() const;

@@ -110,6 +110,9 @@ struct GaussianOptions {
   double densify_gradient = 0.002;
   // Gaussian.pruneOpacity: Gaussians less opaque than this are pruned.
   double prune_opacity = 0.005;
+  // Gaussian.exposure: per-keyframe exposure compensation of the rendered colour: off, global
+  // (one gain and bias per keyframe) or channel (one per colour channel).
+  std::string exposure = "off";
 
   void Check() const;
 };

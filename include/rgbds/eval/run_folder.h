@@ -25,7 +25,7 @@ struct MappingTimelineSample {
 //
 //   {"tracking_ms": [per-frame tracking time, ms], "mapping_iterations": N,
 //    "mapping_seconds": S, "keyframes_mapped": K, "frames": F, "wall_seconds": W,
-//    "peak_memory_mb": M,
+//    "peak_memory_mb": M, "exposure": "off" | "global" | "channel",
 //    "mapping_timeline": [{"seconds": t, "frames": F, "keyframes": K, "gaussians": G,
 //                          "iterations": I}, ...]}
 //
@@ -40,6 +40,8 @@ struct RunTiming {
   std::optional<double> wall_seconds;                   // the whole run
   std::optional<double> peak_memory_mb;                 // peak resident memory
   std::vector<MappingTimelineSample> mapping_timeline;  // in time order; empty when absent
+  // Gaussian.exposure of the run ("off", "global", "channel"); absent in older runs.
+  std::optional<std::string> exposure;
 };
 
 // The files of a run folder (ARCHITECTURE.md) that evaluation reads:

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <unordered_map>
@@ -16,6 +17,7 @@
 #include "rgbds/core/settings.h"
 #include "rgbds/gaussian/adam.h"
 #include "rgbds/gaussian/compute_device.h"
+#include "rgbds/gaussian/exposure.h"
 #include "rgbds/gaussian/gaussian_model.h"
 #include "rgbds/gaussian/image_pyramid.h"
 #include "rgbds/gaussian/losses.h"
@@ -96,6 +98,8 @@ struct GaussianMapperOptions {
   TrainingLossOptions loss;
   AdamOptions adam;
   RasterizerOptions rasterizer;
+  // Per-keyframe exposure compensation (exposure.h); off by default.
+  ExposureOptions exposure;
   // Training and rendering read only the Gaussians that can be in view (ViewCuller), and the
   // gradients, the optimiser step (AdamOptimizer::StepRows) and the densification statistics
   // cover only the Gaussians in view. Off: every iteration steps the whole model (the dense
@@ -144,6 +148,7 @@ struct GaussianKeyframeState {
   long long uses = 0;        // training iterations it was picked for
   long long last_used = -1;  // iteration of its last use (-1: never)
   long long added_at = 0;    // the iteration count when it was added
+  Exposure exposure;         // its colour transform (identity unless exposure is on)
 };
 
 // What continued training needs besides the model and the keyframes, so that it goes on as it
@@ -198,6 +203,16 @@ class GaussianMapper {
   const PinholeCamera& camera() const { return camera_; }
   // Whether keyframe images are undistorted on the way in.
   bool undistorts() const { return undistorter_ != nullptr; }
+  // The colour transform keyframe `id` was trained with (identity with exposure off), and that
+  // transform applied to a render's colour: how a view near that keyframe in time is shown as its
+  // camera would have recorded it. Throws rgbds::Error for an unknown id.
+  const Exposure& KeyframeExposure(std::uint32_t id) const;
+  void ApplyExposure(std::uint32_t id, RenderOutput* output) const;
+  // Of `keyframe_frames` (a keyframe id and the sequence frame it was made from, per keyframe of
+  // this mapper), the id whose frame is nearest to `frame` (ties: the earlier frame); nullopt
+  // when the list is empty. The exposure an evaluation render of `frame` is shown with.
+  static std::optional<std::uint32_t> NearestKeyframe(
+      const std::vector<std::pair<std::uint32_t, std::size_t>>& keyframe_frames, std::size_t frame);
   const GaussianMapperOptions& options() const { return options_; }
   // The device it runs on (options().device resolved: kCpu or kCuda).
   ComputeDevice device() const {
@@ -284,6 +299,7 @@ class GaussianMapper {
     // Recency of its images (image_clock_ when it was last added, restored or trained on): the
     // cache releases the smallest first. Unlike last_used, a new keyframe counts as recent.
     long long images_used_at = 0;
+    Exposure exposure;
   };
 
   Keyframe& FindKeyframe(std::uint32_t id);
@@ -330,6 +346,7 @@ class GaussianMapper {
   std::unique_ptr<Rasterizer> rasterizer_;
   std::unique_ptr<ResidentTrainer> trainer_;  // null on the CPU
   mutable Newest newest_ = Newest::kBoth;
+  FloatImage raw_rgb_;  // the render's colour before the keyframe's exposure (exposure on)
   // The loss with the terms a keyframe's images allow: index bit 0 = depth, bit 1 = semantic
   // (each also subject to options_.loss).
   std::array<std::unique_ptr<TrainingLoss>, 4> losses_;

@@ -30,6 +30,9 @@ Gaussian.lambdaRgb: 0.2
 Gaussian.lambdaSemantic: 0.2
 Gaussian.useDepth: 1
 Gaussian.useSemantic: 0
+# The Kinect's auto-exposure changes brightness between frames: one gain and bias per colour
+# channel and keyframe (measured on fr1/rpy: +1.2 dB every-5, +0.9 dB non-keyframes; README).
+Gaussian.exposure: "channel"
 
 # --- Evaluation (this project) ----------------------------------------------------------------
 Eval.maxTimeDifference: 0.02

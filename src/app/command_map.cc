@@ -282,15 +282,10 @@ int RunMap(const MapArguments& arguments) {
     for (const GaussianKeyframeState& keyframe : final_map.KeyframeStates()) {
       keyframe_frames.emplace_back(keyframe.id, keyframe.id);
     }
-    const bool exposure = final_map.options().exposure.mode != ExposureMode::kOff;
     RenderOutput output;
     for (const std::size_t index : render_frames) {
       final_map.Render(dataset->camera(), *poses[index], &output);
-      if (exposure) {
-        if (const auto nearest = GaussianMapper::NearestKeyframe(keyframe_frames, index)) {
-          final_map.ApplyExposure(*nearest, &output);
-        }
-      }
+      final_map.ApplyNearestExposure(keyframe_frames, index, &output);
       WriteRenderedFrame(renders_dir, index, output, effective_settings.rgbd.depth_map_factor);
       ++rendered;
       PrintProgress("render", rendered, render_frames.size());

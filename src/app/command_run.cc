@@ -463,17 +463,12 @@ int RunRun(const RunArguments& arguments) {
       map.Export(out_dir);
       std::size_t to_render = 0;
       for (const auto& [index, pose] : poses) to_render += index % arguments.render_every == 0;
-      const bool exposure = map.options().exposure.mode != ExposureMode::kOff;
       RenderOutput output;
       for (const auto& [index, T_world_cam] : poses) {
         if (index % arguments.render_every != 0) continue;
         map.Render(dataset->camera(), T_world_cam, &output);
         // Shown with the exposure of the keyframe nearest in time (never fitted to this frame).
-        if (exposure) {
-          if (const auto nearest = GaussianMapper::NearestKeyframe(keyframe_frames, index)) {
-            map.ApplyExposure(*nearest, &output);
-          }
-        }
+        map.ApplyNearestExposure(keyframe_frames, index, &output);
         WriteRenderedFrame(renders_dir, index, output, effective.rgbd.depth_map_factor);
         PrintProgress("render", ++rendered, to_render);
       }

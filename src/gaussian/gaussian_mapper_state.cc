@@ -45,6 +45,13 @@ std::optional<std::uint32_t> GaussianMapper::NearestKeyframe(
   return best;
 }
 
+void GaussianMapper::ApplyNearestExposure(
+    const std::vector<std::pair<std::uint32_t, std::size_t>>& keyframe_frames, std::size_t frame,
+    RenderOutput* output) const {
+  if (options_.exposure.mode == ExposureMode::kOff) return;
+  if (const auto nearest = NearestKeyframe(keyframe_frames, frame)) ApplyExposure(*nearest, output);
+}
+
 std::vector<GaussianKeyframeState> GaussianMapper::KeyframeStates() const {
   std::vector<GaussianKeyframeState> states;
   states.reserve(keyframes_.size());

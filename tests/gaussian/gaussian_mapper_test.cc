@@ -302,6 +302,15 @@ TEST(GaussianMapper, ExposureRecoversAKnownPerChannelGain) {
     EXPECT_NEAR(b.gain[c] / a.gain[c], known[c], 0.01) << "channel " << c;
   }
   EXPECT_GT(std::min(on_first, on_second), std::min(off_first, off_second) + 0.4);
+  // A render of frame 9 of a sequence whose keyframes were frames 0 and 10 takes the second's.
+  RenderOutput render, nearest;
+  mapper->Render(kCamera, Pose::Identity(), &render);
+  nearest = render;
+  mapper->ApplyNearestExposure({{0, 0}, {1, 10}}, 9, &nearest);
+  RenderOutput second_exposure = render;
+  mapper->ApplyExposure(1, &second_exposure);
+  EXPECT_EQ(nearest.rgb.data, second_exposure.rgb.data);
+  EXPECT_NE(nearest.rgb.data, render.rgb.data);
   // Off: every keyframe keeps the identity.
   GaussianMapperOptions options = TestOptions();
   GaussianMapper off(kCamera, options);

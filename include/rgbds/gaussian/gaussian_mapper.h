@@ -213,6 +213,11 @@ class GaussianMapper {
   // when the list is empty. The exposure an evaluation render of `frame` is shown with.
   static std::optional<std::uint32_t> NearestKeyframe(
       const std::vector<std::pair<std::uint32_t, std::size_t>>& keyframe_frames, std::size_t frame);
+  // A render of sequence frame `frame` shown with the exposure of the keyframe nearest to it in
+  // time (NearestKeyframe of `keyframe_frames`); nothing with exposure off or no keyframe.
+  void ApplyNearestExposure(
+      const std::vector<std::pair<std::uint32_t, std::size_t>>& keyframe_frames, std::size_t frame,
+      RenderOutput* output) const;
   const GaussianMapperOptions& options() const { return options_; }
   // The device it runs on (options().device resolved: kCpu or kCuda).
   ComputeDevice device() const {

@@ -12,7 +12,9 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -24,6 +26,7 @@
 #include "rgbds/gaussian/gaussian_mapper.h"
 #include "rgbds/gaussian/render_images.h"
 #include "rgbds/io/dataset.h"
+#include "rgbds/io/undistortion.h"
 
 namespace rgbds {
 namespace {
@@ -49,9 +52,16 @@ struct Scores {
   std::size_t frames = 0;
 };
 
-Scores Evaluate(GaussianMapper& mapper, const Dataset& dataset, std::size_t frames, int every) {
+// With a distorting camera the mapper lives in its undistorted pinhole twin: the ground truth is
+// undistorted and the pixels outside the undistorted image are left out, as `rgbds_slam eval`
+// does; with exposure compensation a render is shown with the nearest keyframe's exposure.
+Scores Evaluate(GaussianMapper& mapper, const Dataset& dataset, std::size_t frames, int every,
+                const std::vector<std::pair<std::uint32_t, std::size_t>>& keyframe_frames) {
   Scores scores;
   RenderOutput render;
+  std::optional<Undistorter> undistorter;
+  if (mapper.undistorts()) undistorter.emplace(dataset.camera());
+  const cv::Mat mask = undistorter ? undistorter->mask() : cv::Mat();
   // Rendered semantic colours are decoded by the nearest colour of the palette's classes, as
   // `rgbds_slam eval` does.
   const SemanticPalette& palette = dataset.palette();
@@ -60,9 +70,16 @@ Scores Evaluate(GaussianMapper& mapper, const Dataset& dataset, std::size_t fram
   ConfusionMatrix confusion(std::max(2, palette.size()));
   bool have_labels = false;
   for (std::size_t index = 0; index < frames; index += static_cast<std::size_t>(every)) {
-    const FrameData frame = dataset.Load(index);
+    FrameData frame = dataset.Load(index);
     if (!frame.T_world_cam) continue;
-    mapper.Render(dataset.camera(), *frame.T_world_cam, &render);
+    if (undistorter) {
+      frame.rgb = undistorter->Colour(frame.rgb);
+      frame.depth = undistorter->Nearest(frame.depth);
+      if (!frame.semantic_ids.empty())
+        frame.semantic_ids = undistorter->Nearest(frame.semantic_ids);
+    }
+    mapper.Render(mapper.camera(), *frame.T_world_cam, &render);
+    mapper.ApplyNearestExposure(keyframe_frames, index, &render);
     if (!frame.semantic_ids.empty() && palette.size() > 1) {
       const SemanticDecoding decoded =
           DecodeSemanticColours(ToRgb8(render.semantic), palette, candidates, 255.0);
@@ -70,8 +87,8 @@ Scores Evaluate(GaussianMapper& mapper, const Dataset& dataset, std::size_t fram
       have_labels = true;
     }
     const cv::Mat rgb = ToRgb8(render.rgb);
-    scores.psnr_db += ComputePsnr(rgb, frame.rgb).psnr_db;
-    scores.ssim += ComputeSsim(rgb, frame.rgb);
+    scores.psnr_db += ComputePsnr(rgb, frame.rgb, mask).psnr_db;
+    scores.ssim += ComputeSsim(rgb, frame.rgb, SsimOptions{}, mask);
     scores.depth_l1_cm += ComputeDepthL1(NormalisedDepthMetres(render), frame.depth).masked_l1_cm;
     ++scores.frames;
   }
@@ -106,10 +123,11 @@ int Run(const Arguments& arguments) {
   std::vector<double> checkpoints = arguments.checkpoints;
   std::sort(checkpoints.begin(), checkpoints.end());
   std::size_t next = 0;
+  std::vector<std::pair<std::uint32_t, std::size_t>> keyframe_frames;  // id = frame index
   auto report_due = [&]() {
     while (next < checkpoints.size() && mapper.stats().training_seconds >= checkpoints[next]) {
       const GaussianMapperStats stats = mapper.stats();
-      const Scores scores = Evaluate(mapper, *dataset, frames, arguments.every);
+      const Scores scores = Evaluate(mapper, *dataset, frames, arguments.every, keyframe_frames);
       std::printf("%10.1f %10lld %10zu %10zu %8.2f %9.4f %9.3f %8.4f\n", stats.training_seconds,
                   stats.iterations, stats.gaussians, stats.keyframes, scores.psnr_db, scores.ssim,
                   scores.depth_l1_cm, scores.miou);
@@ -120,6 +138,7 @@ int Run(const Arguments& arguments) {
   for (std::size_t index = 0; index < frames; index += static_cast<std::size_t>(keyframe_every)) {
     const FrameData frame = dataset->Load(index);
     if (!frame.T_world_cam) continue;
+    keyframe_frames.emplace_back(static_cast<std::uint32_t>(index), index);
     mapper.AddKeyframe(static_cast<std::uint32_t>(index), *frame.T_world_cam,
                        ImagePyramidInput{frame.rgb, frame.depth,
                                          options.loss.use_semantic ? frame.semantic_rgb : cv::Mat(),

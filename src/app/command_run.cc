@@ -57,6 +57,7 @@ struct RunArguments {
   int iterations_per_keyframe = -1;
   int final_iterations = -1;
   int mapping_nice = 10;
+  int max_keyframe_lag = -1;  // -1: Gaussian.maxKeyframeLag
   std::size_t render_every = 1;
   bool no_eval = false;
 };
@@ -217,6 +218,28 @@ class RunProgress {
   std::size_t last_logged_tenth_ = std::numeric_limits<std::size_t>::max();
 };
 
+// Mapping figures of one phase of the run (during the stream, after it): the iterations and
+// keyframes between two snapshots of the mapper's counters, over `seconds` of wall time.
+nlohmann::json MappingPhase(const GaussianMapperStats& end, const GaussianMapperStats& begin,
+                            double seconds) {
+  const long long iterations = end.iterations - begin.iterations;
+  return {
+      {"iterations", iterations},
+      {"keyframes", end.keyframes - begin.keyframes},
+      {"wall_seconds", seconds},
+      {"iterations_per_second", seconds > 0.0 ? static_cast<double>(iterations) / seconds : 0.0}};
+}
+
+// The seconds from each keyframe's creation to its seeding: summary and the list.
+nlohmann::json SeedingDelayJson(std::vector<double> delays) {
+  nlohmann::json json = {{"keyframes", delays.size()}, {"each", delays}};
+  if (delays.empty()) return json;
+  std::sort(delays.begin(), delays.end());
+  json["median"] = delays[delays.size() / 2];
+  json["max"] = delays.back();
+  return json;
+}
+
 nlohmann::json TimelineJson(const std::vector<TimelineSample>& timeline) {
   nlohmann::json samples = nlohmann::json::array();
   for (const TimelineSample& sample : timeline) {
@@ -300,6 +323,15 @@ int RunRun(const RunArguments& arguments) {
   options.gaussian_mapping = !arguments.no_gaussian;
   options.final_bundle_iterations = arguments.final_ba_iterations;
   options.mapping_nice = arguments.mapping_nice;
+  if (arguments.max_keyframe_lag >= 0) {
+    options.gaussian_max_lag = static_cast<std::size_t>(arguments.max_keyframe_lag);
+  }
+  if (arguments.realtime) {
+    // A live camera does not wait for the mapper: it takes each keyframe in as it comes and
+    // trains between keyframes on what tracking leaves.
+    options.gaussian_max_lag = 0;
+    options.gaussian_live_pacing = true;
+  }
   options.gaussian.seed = arguments.seed;
   options.gaussian.threads = arguments.threads;
   options.gaussian.device = device;
@@ -401,7 +433,10 @@ int RunRun(const RunArguments& arguments) {
   const double first_timestamp = frames > 0 ? dataset->timestamp(0) : 0.0;
   const Clock::time_point feed_start = Clock::now();
   SystemResult result;
+  SystemStatus stream_end;  // at the last frame read
+  std::optional<GaussianMapSnapshot> snapshot;
   double feeding_seconds = 0.0;
+  double finishing_seconds = 0.0;  // System::Finish: queued keyframes, final BA, refinement
   bool interrupted = false;
   try {
     for (std::size_t index = 0; index < frames && !StopSignals::Stopped(); ++index) {
@@ -428,12 +463,25 @@ int RunRun(const RunArguments& arguments) {
           StopSignals::Name(), frames_read, frames);
     }
     feeding_seconds = SecondsSince(feed_start);
+    stream_end = system.status();
+    if (arguments.realtime && system.has_gaussian_map() && evaluation_options) {
+      // The map as it stands when the last frame arrives (before the keyframes still queued and
+      // the final refinement), evaluated after the run.
+      snapshot.emplace();
+      system.WithGaussianMap([&snapshot](GaussianMapper& map) {
+        snapshot->model = map.model();
+        snapshot->stats = map.stats();
+      });
+      snapshot->seconds = SecondsSince(start);
+    }
     fmt::print(stderr,
                "run: last frame read; finishing mapping and loop closing, then {} "
                "refinement iterations\n",
                options.gaussian_mapping ? options.final_iterations : 0);
+    const Clock::time_point finish_start = Clock::now();
     result = system.Finish(
         [&progress](const SystemStatus& status) { progress.Update(status, /*finishing=*/true); });
+    finishing_seconds = SecondsSince(finish_start);
   } catch (const std::exception& error) {
     SavePartialRun(out_dir, &system, error.what(), frames_read, frames);
     throw;
@@ -454,6 +502,7 @@ int RunRun(const RunArguments& arguments) {
   WritePointCloud(out_dir / "points.ply", points);
   WriteFrameStatistics(out_dir / "tracking_stats.csv", result.frames);
   std::size_t rendered = 0;
+  nlohmann::json stream_end_map;  // --realtime: the snapshot's report
   if (system.has_gaussian_map()) {
     const std::vector<std::pair<std::size_t, Pose>> poses =
         TrackedFramePoses(trajectory, *dataset, frames_read);
@@ -473,6 +522,18 @@ int RunRun(const RunArguments& arguments) {
         PrintProgress("render", ++rendered, to_render);
       }
     });
+    if (snapshot) {
+      stream_end_map = SnapshotReport(*snapshot, options.gaussian, dataset->camera(), *dataset,
+                                      poses, /*every=*/5);
+      if (stream_end_map.contains("psnr_db")) {
+        fmt::print(
+            "run: the map at the end of the stream ({} keyframes, {} Gaussians, {} "
+            "iterations): PSNR {:.2f} dB over {} frames (every-5)\n",
+            snapshot->stats.keyframes, snapshot->model.size(), snapshot->stats.iterations,
+            stream_end_map["psnr_db"].get<double>(),
+            stream_end_map["psnr_frames"].get<std::size_t>());
+      }
+    }
   }
 
   MapSource source;
@@ -490,18 +551,27 @@ int RunRun(const RunArguments& arguments) {
   run_timing.tracking_ms = per_frame_ms;
   const TimingSummary speed = SummariseTiming(run_timing);
   const double wall_seconds = SecondsSince(start);
+  // Frames over the feeding time, less the waits for GaussianMapping (the tracker's own pace).
+  const double tracking_seconds = feeding_seconds - stream_end.mapping_wait_seconds;
+  const double tracking_fps_wall =
+      tracking_seconds > 0.0 ? static_cast<double>(result.frames.size()) / tracking_seconds : 0.0;
   nlohmann::json timing = {
       {"tracking_ms", per_frame_ms},
       {"frames", result.frames.size()},
       {"wall_seconds", wall_seconds},
       {"feeding_seconds", feeding_seconds},
-      {"tracking_fps_wall",
-       feeding_seconds > 0.0 ? static_cast<double>(result.frames.size()) / feeding_seconds : 0.0},
+      {"tracking_fps_wall", tracking_fps_wall},
       {"mapping_iterations", result.gaussian.iterations},
       {"mapping_seconds", result.gaussian.training_seconds},
       {"keyframes_mapped", result.gaussian.keyframes},
       {"keyframe_image_reloads", result.gaussian.keyframe_image_reloads},
       {"final_refinement_seconds", result.final_refinement_seconds},
+      {"mapping_wait_seconds", stream_end.mapping_wait_seconds},
+      {"mapping_during_stream", MappingPhase(stream_end.gaussian, {}, feeding_seconds)},
+      {"mapping_after_stream",
+       MappingPhase(result.gaussian, stream_end.gaussian, finishing_seconds)},
+      {"keyframe_seeding_delay_s", SeedingDelayJson(system.KeyframeSeedingDelays())},
+      {"map_at_stream_end", stream_end_map},
       {"mapping_timeline", TimelineJson(progress.timeline())},
       {"interrupted", interrupted},
       {"frames_read", frames_read},
@@ -520,8 +590,9 @@ int RunRun(const RunArguments& arguments) {
 
   const std::string summary = fmt::format(
       "run: {} frames read{}, {} tracked, {} not tracked; {} keyframes, {} map points, {} loops; "
-      "{} Gaussians after {} iterations ({:.1f} it/s over {:.1f} s of mapping); tracking median "
-      "{:.1f} ms per frame, {:.1f} FPS over the sequence; wall {:.1f} s{}",
+      "{} Gaussians after {} iterations ({:.1f} it/s over {:.1f} s of mapping; {} of them during "
+      "the stream{}); tracking median {:.1f} ms per frame, {:.1f} FPS over the sequence; wall "
+      "{:.1f} s{}",
       frames_read,
       frames_dropped > 0 ? fmt::format(" ({} dropped by --realtime)", frames_dropped) : "",
       result.frames.size() - lost, lost, keyframes.size(), points.size(),
@@ -530,9 +601,11 @@ int RunRun(const RunArguments& arguments) {
       result.gaussian.training_seconds > 0.0
           ? static_cast<double>(result.gaussian.iterations) / result.gaussian.training_seconds
           : 0.0,
-      result.gaussian.training_seconds, speed.tracking_ms_median.value_or(0.0),
-      feeding_seconds > 0.0 ? static_cast<double>(result.frames.size()) / feeding_seconds : 0.0,
-      wall_seconds,
+      result.gaussian.training_seconds, stream_end.gaussian.iterations,
+      stream_end.mapping_wait_seconds > 0.0
+          ? fmt::format(", which waited {:.1f} s for mapping", stream_end.mapping_wait_seconds)
+          : std::string(),
+      speed.tracking_ms_median.value_or(0.0), tracking_fps_wall, wall_seconds,
       peak_memory_mb ? fmt::format(", peak RSS {:.0f} MB", *peak_memory_mb) : std::string());
   fmt::print("{}\n", summary);
   log.Write(summary);
@@ -607,6 +680,12 @@ Action RegisterRunCommand(CLI::App& app) {
                    "OpenMP threads of the Gaussian mapper (0 = all cores)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();
+  command
+      ->add_option("--max-keyframe-lag", arguments->max_keyframe_lag,
+                   "Wait before the next frame while more keyframes than this have not been "
+                   "taken in by Gaussian mapping (default: Gaussian.maxKeyframeLag; 0 = never "
+                   "wait; --realtime never waits)")
+      ->check(CLI::Range(0, std::numeric_limits<int>::max()));
   command
       ->add_option("--mapping-nice", arguments->mapping_nice,
                    "Nice steps of the Gaussian mapping threads: they train on the CPU tracking "

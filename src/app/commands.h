@@ -15,6 +15,7 @@
 #include "rgbds/eval/run_evaluation.h"
 #include "rgbds/eval/run_folder.h"
 #include "rgbds/gaussian/compute_device.h"
+#include "rgbds/gaussian/gaussian_mapper.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/slam/loop_closer.h"
 #include "rgbds/slam/map_point.h"
@@ -112,5 +113,23 @@ void WritePointCloud(const std::filesystem::path& path,
 nlohmann::json LoopReport(const slam::LoopClosingStats& stats,
                           const std::vector<slam::FrameTrackingStats>& frames,
                           double median_frame_ms);
+
+// A copy of the Gaussian map taken while a run goes on (its model and counters), to show later
+// what the map was at that moment.
+struct GaussianMapSnapshot {
+  GaussianModel model;
+  GaussianMapperStats stats;
+  double seconds = 0.0;  // of the run, when it was taken
+};
+// The snapshot's section of timing.json: when it was taken, its counters and its mean PSNR (dB,
+// 8-bit colour, as `eval`) over the frames of `poses` whose index is a multiple of `every`,
+// rendered at those poses against the dataset's colour images. `options` and `camera` are the
+// run's mapper's; a camera with distortion or a mapper with exposure compensation give no PSNR
+// (the snapshot lacks the undistortion mask and the keyframe exposures) and say so.
+nlohmann::json SnapshotReport(const GaussianMapSnapshot& snapshot,
+                              const GaussianMapperOptions& options, const PinholeCamera& camera,
+                              const Dataset& dataset,
+                              const std::vector<std::pair<std::size_t, Pose>>& poses,
+                              std::size_t every);
 
 }  // namespace rgbds::app

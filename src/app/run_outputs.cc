@@ -1,5 +1,5 @@
 // Outputs shared by `track` and `run`: per-frame tracking statistics, the sparse map as a point
-// cloud, and the loop-closing section of timing.json.
+// cloud, the loop-closing section of timing.json, and the report of a Gaussian map snapshot.
 #include <algorithm>
 #include <chrono>
 #include <cstddef>
@@ -14,6 +14,8 @@
 #include "commands.h"
 #include "rgbds/core/atomic_file.h"
 #include "rgbds/core/error.h"
+#include "rgbds/eval/image_metrics.h"
+#include "rgbds/gaussian/render_images.h"
 
 namespace rgbds::app {
 namespace {
@@ -150,6 +152,40 @@ ComputeDevice ResolveDeviceArgument(const std::string& device) {
 std::string DeviceDescription(ComputeDevice device) {
   if (device != ComputeDevice::kCuda) return "cpu";
   return fmt::format("cuda ({})", CudaDeviceDescription());
+}
+
+nlohmann::json SnapshotReport(const GaussianMapSnapshot& snapshot,
+                              const GaussianMapperOptions& options, const PinholeCamera& camera,
+                              const Dataset& dataset,
+                              const std::vector<std::pair<std::size_t, Pose>>& poses,
+                              std::size_t every) {
+  nlohmann::json report = {{"seconds", snapshot.seconds},
+                           {"gaussians", snapshot.model.size()},
+                           {"keyframes", snapshot.stats.keyframes},
+                           {"iterations", snapshot.stats.iterations}};
+  if (!camera.distortion().IsZero() || options.exposure.mode != ExposureMode::kOff) {
+    report["psnr_note"] =
+        "not computed: the snapshot keeps no undistortion mask or keyframe exposures";
+    return report;
+  }
+  GaussianMapper probe(camera, options);
+  probe.RestoreModel(snapshot.model);
+  RenderOutput render;
+  double psnr_sum = 0.0;
+  std::size_t frames = 0;
+  for (const auto& [index, T_world_cam] : poses) {
+    if (index % every != 0) continue;
+    const FrameData frame = dataset.Load(index);
+    probe.Render(camera, T_world_cam, &render);
+    psnr_sum += ComputePsnr(ToRgb8(render.rgb), frame.rgb).psnr_db;
+    ++frames;
+  }
+  if (frames > 0) report["psnr_db"] = psnr_sum / static_cast<double>(frames);
+  report["psnr_frames"] = frames;
+  report["psnr_note"] = fmt::format(
+      "the map as it stood then, rendered at the final tracked poses of the every-{} frames",
+      every);
+  return report;
 }
 
 }  // namespace rgbds::app

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <future>
+#include <thread>
 #include <utility>
 
 #include <spdlog/spdlog.h>
@@ -18,6 +19,7 @@ SystemOptions SystemOptions::FromSettings(const Settings& settings) {
   options.gaussian = GaussianMapperOptions::FromSettings(settings.gaussian);
   options.iterations_per_keyframe = settings.gaussian.iterations_per_keyframe;
   options.final_iterations = settings.gaussian.final_iterations;
+  options.gaussian_max_lag = static_cast<std::size_t>(settings.gaussian.max_keyframe_lag);
   return options;
 }
 
@@ -128,6 +130,7 @@ System::System(const SystemOptions& options, const PinholeCamera& camera,
       thread_options.iterations_per_keyframe = options_.iterations_per_keyframe;
       thread_options.train_when_idle = options_.train_when_idle;
       thread_options.nice = options_.mapping_nice;
+      thread_options.new_keyframe_ends_budget = options_.gaussian_live_pacing;
       gaussian_thread_ =
           std::make_unique<GaussianMappingThread>(std::move(gaussian), thread_options);
     }
@@ -164,6 +167,7 @@ void System::AddFrame(const FrameData& frame) {
     const std::lock_guard<std::mutex> lock(images_mutex_);
     frames_in_flight_[frame.index] = frame;
   }
+  if (!options_.sequential) WaitForGaussianMapping();
   ++frames_added_;
   if (options_.sequential) {
     const slam::FrameTrackingStats stats = tracker_->Track(frame);
@@ -172,6 +176,34 @@ void System::AddFrame(const FrameData& frame) {
   } else {
     tracking_thread_->AddFrame(frame);
   }
+}
+
+void System::WaitForGaussianMapping() {
+  if (gaussian_thread_ == nullptr || options_.gaussian_max_lag == 0) return;
+  // Polled: the lag has two owners (local mapping's queue, the Gaussian thread), and a frame
+  // waiting a few milliseconds longer than it must costs nothing. Both empty their queues on an
+  // error, so this never waits for a stopped thread.
+  auto lag = [this] { return tap_->QueuedKeyFrames() + gaussian_thread_->keyframes_behind(); };
+  if (lag() <= options_.gaussian_max_lag) return;
+  const auto start = std::chrono::steady_clock::now();
+  while (lag() > options_.gaussian_max_lag) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  mapping_wait_seconds_ =
+      mapping_wait_seconds_.load() +
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+std::vector<double> System::KeyframeSeedingDelays() const {
+  std::vector<double> delays;
+  if (gaussian_thread_ == nullptr) return delays;
+  const std::lock_guard<std::mutex> lock(images_mutex_);
+  for (const auto& [id, seeded] : gaussian_thread_->seeding_times()) {
+    const auto created = keyframe_created_.find(id);
+    if (created == keyframe_created_.end()) continue;
+    delays.push_back(std::chrono::duration<double>(seeded - created->second).count());
+  }
+  return delays;
 }
 
 std::size_t System::QueuedFrames() const { return frames_added_.load() - frames_tracked_.load(); }
@@ -200,6 +232,7 @@ void System::OnKeyFrame(slam::KeyFrame* keyframe) {
               "System: keyframe {} of frame {} has no images (the frame is not being tracked)",
               keyframe->id, keyframe->frame_index);
   keyframe_images_[keyframe->id] = GaussianImagesOf(frame->second);
+  keyframe_created_[static_cast<std::uint32_t>(keyframe->id)] = std::chrono::steady_clock::now();
 }
 
 ImagePyramidInput System::GaussianImagesOf(const FrameData& frame) const {
@@ -358,6 +391,7 @@ SystemStatus System::status() const {
     status.map_points = map_->MapPointCount();
   }
   status.gaussian_keyframes_sent = gaussian_keyframes_sent_.load();
+  status.mapping_wait_seconds = mapping_wait_seconds_.load();
   if (loop_closer_ != nullptr) status.loops = loop_closer_->stats().loops.size();
   if (gaussian_thread_ != nullptr) {
     status.gaussian = gaussian_thread_->stats();

@@ -207,6 +207,7 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.shDegree", &gaussian->sh_degree);
   reader.Read("Gaussian.iterationsPerKeyframe", &gaussian->iterations_per_keyframe);
   reader.Read("Gaussian.finalIterations", &gaussian->final_iterations);
+  reader.Read("Gaussian.maxKeyframeLag", &gaussian->max_keyframe_lag);
   reader.Read("Gaussian.maxGaussians", &gaussian->max_gaussians);
   reader.Read("Gaussian.keyframeImageCacheMB", &gaussian->keyframe_image_cache_mb);
   reader.Read("Gaussian.keyframeEvery", &gaussian->keyframe_every);
@@ -303,6 +304,10 @@ void GaussianOptions::Check() const {
   RGBDS_CHECK(final_iterations >= 0,
               "key 'Gaussian.finalIterations' is {}, expected a non-negative count",
               final_iterations);
+  RGBDS_CHECK(max_keyframe_lag >= 0,
+              "key 'Gaussian.maxKeyframeLag' is {}, expected a non-negative keyframe count "
+              "(0 = never wait)",
+              max_keyframe_lag);
   RGBDS_CHECK(max_gaussians > 0, "key 'Gaussian.maxGaussians' is {}, expected a positive count",
               max_gaussians);
   RGBDS_CHECK(keyframe_image_cache_mb > 0,

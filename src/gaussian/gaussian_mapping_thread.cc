@@ -32,6 +32,7 @@ GaussianMappingThread::~GaussianMappingThread() {
     stopping_ = true;
     queue_.clear();
     queued_keyframes_ = 0;
+    in_keyframe_budget_ = false;
   }
   changed_.notify_all();
   if (worker_.joinable()) worker_.join();
@@ -128,6 +129,16 @@ std::size_t GaussianMappingThread::queued() const {
   return queue_.size();
 }
 
+std::size_t GaussianMappingThread::keyframes_behind() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return queued_keyframes_ + (in_keyframe_budget_ ? 1 : 0);
+}
+
+std::vector<GaussianMappingThread::SeedingTime> GaussianMappingThread::seeding_times() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return seeding_times_;
+}
+
 bool GaussianMappingThread::CallMapper(const std::function<void(GaussianMapper&)>& call) {
   {
     std::unique_lock<std::mutex> lock(mutex_);
@@ -156,8 +167,16 @@ bool GaussianMappingThread::Apply(const Message& message) {
       })) {
     return false;
   }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    seeding_times_.emplace_back(message.id, std::chrono::steady_clock::now());
+  }
   // One call per iteration, so that WithMapper() and a stop get in between any two.
   for (int iteration = 0; iteration < options_.iterations_per_keyframe; ++iteration) {
+    if (options_.new_keyframe_ends_budget) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (queued_keyframes_ > 0 || finishing_) break;
+    }
     if (!CallMapper([](GaussianMapper& mapper) { mapper.Train(1); })) return false;
   }
   return true;
@@ -182,7 +201,10 @@ void GaussianMappingThread::Run() {
         if (!queue_.empty()) {
           message = std::move(queue_.front());
           queue_.pop_front();
-          if (message.kind == Message::Kind::kKeyframe) --queued_keyframes_;
+          if (message.kind == Message::Kind::kKeyframe) {
+            --queued_keyframes_;
+            in_keyframe_budget_ = true;  // from the queue into its budget, never neither
+          }
         } else {
           work = finishing_ ? Work::kFinal : Work::kIdleIteration;
         }
@@ -192,6 +214,10 @@ void GaussianMappingThread::Run() {
           // A keyframe left the queue: a producer blocked on a full queue may go on.
           if (message.kind == Message::Kind::kKeyframe) changed_.notify_all();
           if (!Apply(message)) return;
+          if (message.kind == Message::Kind::kKeyframe) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            in_keyframe_budget_ = false;
+          }
           break;
         case Work::kIdleIteration:
           if (!CallMapper([](GaussianMapper& mapper) { mapper.Train(1); })) return;
@@ -209,6 +235,7 @@ void GaussianMappingThread::Run() {
       worker_error_ = std::current_exception();
       queue_.clear();
       queued_keyframes_ = 0;
+      in_keyframe_budget_ = false;
     }
     changed_.notify_all();
   }

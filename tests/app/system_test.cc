@@ -3,6 +3,7 @@
 // after every correction, determinism of the sequential mode, and shutdown on every path.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -99,6 +100,41 @@ TEST(SystemTest, SequentialRunIsDeterministic) {
   }
   EXPECT_EQ(first.gaussians, second.gaussians);
   EXPECT_EQ(first.result.gaussian.last_loss.total, second.result.gaussian.last_loss.total);
+}
+
+// The offline pace (SystemOptions::gaussian_max_lag): AddFrame() holds the stream back while
+// GaussianMapping lags, so the mapper's queue stays short. Without the wait this sequence (a
+// keyframe every few frames, tracked in ~10 ms each, 30 iterations of ~10 ms per keyframe) runs
+// several keyframes ahead of the mapper (9 queued when measured, 1 with the wait).
+TEST(SystemTest, ThreadedRunWaitsForGaussianMappingWhenItLags) {
+  for (const std::size_t max_lag : {std::size_t{0}, std::size_t{1}}) {
+    SCOPED_TRACE(testing::Message() << "max lag " << max_lag);
+    SystemOptions options = TestOptions(false);
+    options.iterations_per_keyframe = 30;
+    options.gaussian_max_lag = max_lag;
+    System system(options, Sequence().camera(), &features::DefaultVocabulary());
+    std::size_t worst_queue = 0;
+    for (std::size_t index = 0; index < 40; ++index) {
+      system.AddFrame(Sequence().Frame(index));
+      const SystemStatus status = system.status();
+      worst_queue =
+          std::max(worst_queue, status.gaussian_keyframes_sent - status.gaussian.keyframes);
+    }
+    const SystemStatus stream_end = system.status();
+    const SystemResult result = system.Finish();
+    EXPECT_EQ(result.frames.size(), 40u);
+    if (max_lag == 0) {
+      EXPECT_EQ(stream_end.mapping_wait_seconds, 0.0);
+      EXPECT_GE(worst_queue, 3u) << "the test's premise: unpaced, the mapper falls behind";
+    } else {
+      EXPECT_GT(stream_end.mapping_wait_seconds, 0.0);
+      // Checked before each frame is queued; the keyframe local mapping works on and those of
+      // the frames still in the tracker (at most three) may add to it by the time status()
+      // reads, but never as many as an unpaced run queues.
+      EXPECT_LE(worst_queue, max_lag + 3) << "the mapper's queue must stay short";
+    }
+    EXPECT_EQ(system.KeyframeSeedingDelays().size(), result.gaussian.keyframes);
+  }
 }
 
 TEST(SystemTest, DestroyedWithoutFinishStopsEveryThread) {

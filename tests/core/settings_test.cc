@@ -112,8 +112,11 @@ TEST(Settings, ReadsProjectSectionsAndRescale) {
       "Dataset.maxTimeDifference: 0.03\nGaussian.pyramidLevels: 2\nGaussian.useSemantic: 0\n"
       "Gaussian.lambdaRgb: 0.3\nEval.protocol: \"non-keyframes\"\nEval.alignment: \"sim3\"\n"
       "Eval.rpeDistanceDelta: 0.5\nEval.rpeAllPairs: 1\nEval.lpipsModel: \"lpips.onnx\"\n"
-      "Gaussian.keyframeImageCacheMB: 100\nGaussian.exposure: \"channel\"\n";
+      "Gaussian.keyframeImageCacheMB: 100\nGaussian.exposure: \"channel\"\n"
+      "Gaussian.maxKeyframeLag: 0\n";
   const Settings settings = ParseSettings(text, "x.yaml");
+  EXPECT_EQ(settings.gaussian.max_keyframe_lag, 0);
+  EXPECT_EQ(ParseSettings(kOrbSlam3Tum1, "x.yaml").gaussian.max_keyframe_lag, 2);
   EXPECT_EQ(settings.gaussian.exposure, "channel");
   EXPECT_EQ(ParseSettings(kOrbSlam3Tum1, "x.yaml").gaussian.exposure, "off");  // the default
   EXPECT_EQ(settings.dataset.layout, "tum");
@@ -235,6 +238,8 @@ INSTANTIATE_TEST_SUITE_P(
                 "Gaussian.depthWeight"},
         BadCase{"zero_seed_stride", "Gaussian.seedStride", "Gaussian.seedStride: 0",
                 "Gaussian.seedStride"},
+        BadCase{"negative_keyframe_lag", "Gaussian.maxKeyframeLag", "Gaussian.maxKeyframeLag: -1",
+                "Gaussian.maxKeyframeLag"},
         BadCase{"zero_image_cache", "Gaussian.keyframeImageCacheMB",
                 "Gaussian.keyframeImageCacheMB: 0", "Gaussian.keyframeImageCacheMB"},
         BadCase{"negative_image_cache", "Gaussian.keyframeImageCacheMB",

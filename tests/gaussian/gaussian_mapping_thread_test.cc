@@ -239,6 +239,42 @@ TEST(GaussianMappingThread, BlocksAProducerOnAFullQueueAndLosesNoKeyframe) {
   EXPECT_EQ(thread.stats().iterations, keyframes * options.iterations_per_keyframe);
 }
 
+TEST(GaussianMappingThread, CountsTheKeyframeInItsBudgetAsBehind) {
+  GaussianMappingThreadOptions options;
+  options.iterations_per_keyframe = 1'000'000;  // longer than the test: the budget never ends
+  GaussianMappingThread thread(MakeMapper(), options);
+  EXPECT_EQ(thread.keyframes_behind(), 0u);
+  {
+    WorkerPause pause(thread);
+    thread.AddKeyframe(0, KeyframePose(0), MakeImages(0));
+    EXPECT_EQ(thread.keyframes_behind(), 1u) << "queued";
+  }
+  WaitUntil([&] { return thread.queued() == 0 && thread.seeding_times().size() == 1; });
+  EXPECT_EQ(thread.keyframes_behind(), 1u) << "seeded, its iterations running";
+  thread.AddKeyframe(1, KeyframePose(1), MakeImages(1));
+  EXPECT_EQ(thread.keyframes_behind(), 2u) << "without live pacing keyframe 1 waits";
+  // The destructor ends the budget (discarding keyframe 1).
+}
+
+TEST(GaussianMappingThread, LivePacingSeedsANewKeyframeAtOnce) {
+  GaussianMappingThreadOptions options;
+  options.iterations_per_keyframe = 1'000'000;  // would hold keyframe 1 back for hours
+  options.new_keyframe_ends_budget = true;
+  GaussianMappingThread thread(MakeMapper(), options);
+  thread.AddKeyframe(0, KeyframePose(0), MakeImages(0));
+  WaitUntil([&] { return thread.seeding_times().size() == 1; });
+  thread.AddKeyframe(1, KeyframePose(1), MakeImages(1));
+  WaitUntil([&] { return thread.seeding_times().size() == 2; });
+  const std::vector<GaussianMappingThread::SeedingTime> seeded = thread.seeding_times();
+  EXPECT_EQ(seeded[0].first, 0u);
+  EXPECT_EQ(seeded[1].first, 1u);
+  EXPECT_LE(seeded[0].second, seeded[1].second);
+  EXPECT_EQ(thread.keyframes_behind(), 1u) << "keyframe 1's iterations are running";
+  thread.Finish(0);
+  EXPECT_EQ(thread.stats().keyframes, 2u);
+  EXPECT_EQ(thread.keyframes_behind(), 0u);
+}
+
 std::string DuplicateKeyframeMessage() {
   GaussianMapper mapper(kThreadCamera, ThreadTestOptions());
   mapper.AddKeyframe(0, KeyframePose(0), MakeImages(0));

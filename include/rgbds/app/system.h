@@ -1,6 +1,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -47,6 +48,15 @@ struct SystemOptions {
   int mapping_nice = 10;
   // Keyframes waiting for GaussianMapping before local mapping blocks on it.
   std::size_t gaussian_queue_capacity = 64;
+  // Threaded mode, the mapper's pace (Gaussian.maxKeyframeLag): AddFrame() waits while more than
+  // this many keyframes have not been taken in by GaussianMapping (queued for local mapping or for
+  // it, or in their per-keyframe iterations), so that the map keeps up with the stream as a live
+  // system's must, instead of leaving its work until after the last frame. 0 = never wait.
+  std::size_t gaussian_max_lag = 2;
+  // Threaded mode, the live case (`run --realtime`): a new keyframe ends the current one's
+  // per-keyframe iterations, so every keyframe is seeded as soon as it is made
+  // (GaussianMappingThreadOptions::new_keyframe_ends_budget); the stream is not slowed.
+  bool gaussian_live_pacing = false;
   // Everything on the caller's thread, in order (local mapping, loop closing with a foreground
   // global BA, Gaussian mapping with its per-keyframe budget): deterministic for a seed.
   bool sequential = false;
@@ -70,6 +80,8 @@ struct SystemStatus {
   std::size_t loops = 0;
   GaussianMapperStats gaussian;             // of the Gaussian map (zero without GaussianMapping)
   std::size_t gaussian_keyframes_sent = 0;  // keyframes handed to it in this run
+  // Wall time AddFrame() spent waiting for GaussianMapping (SystemOptions::gaussian_max_lag).
+  double mapping_wait_seconds = 0.0;
 };
 
 // The images of frame `frame_index` of a sequence (Dataset::Load).
@@ -147,6 +159,10 @@ class System {
   // Runs `function` on the Gaussian map (between two training iterations while mapping runs).
   // Throws without GaussianMapping.
   bool has_gaussian_map() const;
+  // Threaded mode: per Gaussian keyframe of this run seeded so far, the seconds from its creation
+  // by the tracker to the end of its seeding into the Gaussian map, in the order of seeding
+  // (empty in sequential mode, where seeding is immediate).
+  std::vector<double> KeyframeSeedingDelays() const;
   void WithGaussianMap(const std::function<void(GaussianMapper&)>& function);
 
   // Lets GaussianMapping release the image pyramids of the keyframes it used least recently once
@@ -169,6 +185,8 @@ class System {
   void OnMapped(slam::KeyFrame* keyframe);
   void ForwardPoseUpdates(const std::vector<slam::KeyFramePoseUpdate>& updates);
   void OnTracked(const slam::FrameTrackingStats& stats);
+  // Threaded mode: waits while GaussianMapping lags by more than options_.gaussian_max_lag.
+  void WaitForGaussianMapping();
   // What GaussianMapping gets of a frame (the semantic images only with the semantic loss).
   ImagePyramidInput GaussianImagesOf(const FrameData& frame) const;
 
@@ -182,6 +200,8 @@ class System {
   mutable std::mutex images_mutex_;
   std::map<std::size_t, FrameData> frames_in_flight_;
   std::map<std::int64_t, ImagePyramidInput> keyframe_images_;
+  // When the tracker made each keyframe (for KeyframeSeedingDelays).
+  std::map<std::uint32_t, std::chrono::steady_clock::time_point> keyframe_created_;
 
   // Keyframes GaussianMapping has (pose updates of the others are dropped: their pose is read
   // when they are sent). Guarded by handoff_mutex_, held from reading a keyframe's pose to
@@ -203,6 +223,7 @@ class System {
   std::atomic<std::size_t> frames_lost_{0};
   std::atomic<int> state_{0};
   std::atomic<std::size_t> gaussian_keyframes_sent_{0};  // in this run (not a loaded map's)
+  std::atomic<double> mapping_wait_seconds_{0.0};
 
   // Sequential mode.
   std::unique_ptr<slam::LocalMapper> inline_mapper_;

@@ -84,6 +84,10 @@ struct GaussianOptions {
   int iterations_per_keyframe = 50;
   // Gaussian.finalIterations: refinement steps over all keyframes after the last frame.
   int final_iterations = 1000;
+  // Gaussian.maxKeyframeLag: `run` (threaded, not --realtime) waits before the next frame while
+  // more keyframes than this have not been taken in by GaussianMapping, so mapping keeps pace
+  // with the stream (0 = never wait: mapping catches up after the last frame).
+  int max_keyframe_lag = 2;
   // Gaussian.maxGaussians: the Gaussian budget; densification stops and the least opaque are
   // pruned beyond it, so memory stays bounded on long sequences.
   int max_gaussians = 2000000;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -9,6 +10,8 @@
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include "rgbds/core/pose.h"
 #include "rgbds/gaussian/gaussian_mapper.h"
@@ -25,6 +28,11 @@ struct GaussianMappingThreadOptions {
   // When the queue is empty and the keyframe's budget is spent, keep training (the full system:
   // mapping uses idle time) instead of waiting. Makes the iteration count timing-dependent.
   bool train_when_idle = false;
+  // Live pacing: a keyframe waiting in the queue (or Finish()) ends the current keyframe's
+  // per-keyframe iterations early, so that every keyframe is seeded as soon as the mapper can
+  // take it (a live camera does not wait for the mapper). The iterations a keyframe gets then
+  // depend on timing; idle training (train_when_idle) fills the time between keyframes.
+  bool new_keyframe_ends_budget = false;
   // Nice steps of the worker (and of the OpenMP threads it starts, which inherit them): the
   // full system lowers it so that tracking keeps its pace on a machine with few cores.
   int nice = 0;
@@ -66,6 +74,12 @@ class GaussianMappingThread {
   // The mapper's statistics (a snapshot, cheap: refreshed by the worker after each iteration).
   GaussianMapperStats stats() const;
   std::size_t queued() const;  // messages waiting
+  // Keyframes not yet fully taken in: those queued and the one whose per-keyframe iterations
+  // are running (0 once the worker has stopped or failed).
+  std::size_t keyframes_behind() const;
+  // When each keyframe's seeding finished (its AddKeyframe returned), in the order of seeding.
+  using SeedingTime = std::pair<std::uint32_t, std::chrono::steady_clock::time_point>;
+  std::vector<SeedingTime> seeding_times() const;
 
  private:
   struct Message {
@@ -98,6 +112,8 @@ class GaussianMappingThread {
   int mapper_waiters_ = 0;
   std::deque<Message> queue_;
   std::size_t queued_keyframes_ = 0;
+  bool in_keyframe_budget_ = false;  // a keyframe's per-keyframe iterations are running
+  std::vector<SeedingTime> seeding_times_;
   bool finishing_ = false;
   bool stopping_ = false;
   int final_iterations_ = 0;

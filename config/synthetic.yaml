@@ -24,6 +24,14 @@ ORBextractor.iniThFAST: 20
 ORBextractor.minThFAST: 7
 Dataset.layout: "replica-semantic-nerf"
 # The main job's Gaussian budget (tools/demo.sh runs the full system on this sequence in a few
-# minutes on 2 cores): a seeding grid of every 2nd pixel and a shorter final refinement.
+# minutes on 2 cores): a seeding grid of every 2nd pixel, every pixel where the texture has
+# detail and every 4th on flat colour, seeds also where the map's colour is wrong, and a shorter
+# final refinement.
 Gaussian.seedStride: 2
+Gaussian.seedDetailStride: 1
+Gaussian.seedFlatContrast: 0.03
+Gaussian.seedColourError: 0.15
 Gaussian.finalIterations: 500
+# A keyframe at least every 15 degrees or 0.4 m, so that the map sees the whole sweep.
+Gaussian.keyframeRotation: 15
+Gaussian.keyframeTranslation: 0.4

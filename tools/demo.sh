@@ -15,7 +15,7 @@ bash "$root/tools/build.sh"
 
 # The sequence is rendered once (about a minute); a complete folder from an earlier call is reused
 # when its settings carry the main job's Gaussian budget (written by this version of synth).
-if [ ! -s "$data_dir/settings.yaml" ] || ! grep -q '^Gaussian.seedStride' "$data_dir/settings.yaml" ||
+if [ ! -s "$data_dir/settings.yaml" ] || ! grep -q '^Gaussian.keyframeRotation' "$data_dir/settings.yaml" ||
   [ "$(ls "$data_dir/rgb" 2>/dev/null | wc -l)" -lt 300 ]; then
   "$build_dir/rgbds_slam" synth --out "$data_dir"
 fi

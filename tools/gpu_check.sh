@@ -85,7 +85,7 @@ fi
 big=$out/synth_1200
 check synth_1200 "$build/rgbds_slam" synth --out "$big" --frames 150 --width 1200 --height 680
 # The default budget: without the main job's lighter seeding and refinement that synth writes.
-grep -v -E '^Gaussian\.(seedStride|finalIterations):' "$big/settings.yaml" >"$big/default.yaml"
+grep -v -E '^Gaussian\.(seed[A-Za-z]*|finalIterations):' "$big/settings.yaml" >"$big/default.yaml"
 check map_1200_cuda "$build/rgbds_slam" map --config "$big/default.yaml" --dataset "$big" \
   --out "$out/map_1200_cuda" --poses gt --device cuda
 grep -E '^map: ' "$out/map_1200_cuda.log" | sed 's/^/map 1200x680 cuda: /' | tee -a "$summary"

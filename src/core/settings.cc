@@ -214,6 +214,10 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.keyframeTranslation", &gaussian->keyframe_translation);
   reader.Read("Gaussian.keyframeRotation", &gaussian->keyframe_rotation);
   reader.Read("Gaussian.seedStride", &gaussian->seed_stride);
+  reader.Read("Gaussian.seedDetailStride", &gaussian->seed_detail_stride);
+  reader.Read("Gaussian.seedDetailContrast", &gaussian->seed_detail_contrast);
+  reader.Read("Gaussian.seedFlatContrast", &gaussian->seed_flat_contrast);
+  reader.Read("Gaussian.seedColourError", &gaussian->seed_colour_error);
   reader.Read("Gaussian.coarseUsesPerLevel", &gaussian->coarse_uses_per_level);
   reader.Read("Gaussian.densifyInterval", &gaussian->densify_interval);
   reader.Read("Gaussian.densifyGradient", &gaussian->densify_gradient);
@@ -328,6 +332,17 @@ void GaussianOptions::Check() const {
               "expected at least one keyframe rule");
   RGBDS_CHECK(seed_stride >= 1 && seed_stride <= 64,
               "key 'Gaussian.seedStride' is {}, expected 1 to 64 pixels", seed_stride);
+  RGBDS_CHECK(
+      seed_detail_stride == 0 || (seed_detail_stride >= 1 && seed_detail_stride < seed_stride),
+      "key 'Gaussian.seedDetailStride' is {}, expected 0 (off) or 1 to "
+      "Gaussian.seedStride - 1 = {}",
+      seed_detail_stride, seed_stride - 1);
+  RGBDS_CHECK(seed_detail_contrast >= 0.0 && seed_detail_contrast <= 1.0,
+              "key 'Gaussian.seedDetailContrast' is {}, expected 0 to 1", seed_detail_contrast);
+  RGBDS_CHECK(seed_flat_contrast >= 0.0 && seed_flat_contrast <= 1.0,
+              "key 'Gaussian.seedFlatContrast' is {}, expected 0 (off) to 1", seed_flat_contrast);
+  RGBDS_CHECK(seed_colour_error >= 0.0 && seed_colour_error <= 1.0,
+              "key 'Gaussian.seedColourError' is {}, expected 0 (off) to 1", seed_colour_error);
   RGBDS_CHECK(coarse_uses_per_level >= 0,
               "key 'Gaussian.coarseUsesPerLevel' is {}, expected a non-negative count",
               coarse_uses_per_level);

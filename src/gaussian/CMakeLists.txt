@@ -7,7 +7,7 @@ rgbds_library(rgbds_gaussian
     losses.cc image_pyramid.cc adam.cc
     gaussian_ply.cc ply_header.cc render_images.cc
     gaussian_mapping_thread.cc
-    gaussian_mapper.cc gaussian_mapper_densify.cc gaussian_mapper_state.cc gaussian_map_io.cc
+    gaussian_mapper.cc gaussian_mapper_densify.cc gaussian_mapper_seeding.cc gaussian_mapper_state.cc gaussian_map_io.cc
     view_culler.cc exposure.cc
   PUBLIC_DEPS rgbds_core rgbds_io glm::glm
   PRIVATE_DEPS OpenMP::OpenMP_CXX)

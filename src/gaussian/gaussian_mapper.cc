@@ -64,6 +64,15 @@ void SeedingOptions::Check() const {
   RGBDS_CHECK(radius_scale > 0.0f, "seeding: radius_scale is {}, expected > 0", radius_scale);
   RGBDS_CHECK(initial_opacity > 0.0f && initial_opacity < 1.0f,
               "seeding: initial_opacity is {}, expected (0, 1)", initial_opacity);
+  RGBDS_CHECK(detail_stride == 0 || (detail_stride >= 1 && detail_stride < stride),
+              "seeding: detail_stride is {}, expected 0 (off) or 1 to stride - 1 = {}",
+              detail_stride, stride - 1);
+  RGBDS_CHECK(detail_contrast >= 0.0f && detail_contrast <= 1.0f,
+              "seeding: detail_contrast is {}, expected [0, 1]", detail_contrast);
+  RGBDS_CHECK(flat_contrast >= 0.0f && flat_contrast <= 1.0f,
+              "seeding: flat_contrast is {}, expected [0, 1] (0 = off)", flat_contrast);
+  RGBDS_CHECK(colour_error >= 0.0f && colour_error <= 1.0f,
+              "seeding: colour_error is {}, expected [0, 1] (0 = off)", colour_error);
 }
 
 void DensifyOptions::Check() const {
@@ -89,6 +98,10 @@ GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions&
   options.sh_degree = settings.sh_degree;
   options.schedule.coarse_uses_per_level = settings.coarse_uses_per_level;
   options.seeding.stride = settings.seed_stride;
+  options.seeding.detail_stride = settings.seed_detail_stride;
+  options.seeding.detail_contrast = static_cast<float>(settings.seed_detail_contrast);
+  options.seeding.flat_contrast = static_cast<float>(settings.seed_flat_contrast);
+  options.seeding.colour_error = static_cast<float>(settings.seed_colour_error);
   options.densify.interval = settings.densify_interval;
   options.densify.gradient_threshold = static_cast<float>(settings.densify_gradient);
   options.densify.prune_opacity = static_cast<float>(settings.prune_opacity);
@@ -223,96 +236,6 @@ std::size_t GaussianMapper::AddKeyframe(std::uint32_t id, const Pose& T_world_ca
   counters_.seeded += seeded;
   counters_.training_seconds += SecondsSince(start);
   return seeded;
-}
-
-std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
-  const ImagePyramidLevel& level = keyframe.pyramid.level(0);
-  if (level.depth.empty()) return 0;
-  const PinholeCamera& camera = level.camera;
-  const int stride = options_.seeding.stride;
-  const int width = camera.width();
-  const int height = camera.height();
-
-  // What the map already explains, seen from this keyframe.
-  const bool have_map = model_.size() > 0;
-  if (have_map) RenderModel(RenderView{camera, keyframe.T_world_cam.inverse()}, &render_);
-  SyncToHost();  // seeding (and pruning for room) change the host copy
-
-  struct Candidate {
-    int u, v;
-    float depth;
-  };
-  std::vector<Candidate> candidates;
-  candidates.reserve(static_cast<std::size_t>(width / stride + 1) * (height / stride + 1));
-  const int offset = stride / 2;
-  // Blocks of kBlock x kBlock grid pixels (see SeedingOptions::stride).
-  constexpr int kBlock = 16;
-  const int block_width = kBlock * stride;
-  for (int block_v = offset; block_v < height; block_v += block_width) {
-    for (int block_u = offset; block_u < width; block_u += block_width) {
-      const int v_end = std::min(height, block_v + block_width);
-      const int u_end = std::min(width, block_u + block_width);
-      for (int v = block_v; v < v_end; v += stride) {
-        for (int u = block_u; u < u_end; u += stride) {
-          const float depth = level.depth.at(0, v, u);
-          if (!(depth > 0.0f) || !std::isfinite(depth)) continue;
-          if (have_map) {
-            const float alpha = render_.alpha.at(0, v, u);
-            if (alpha >= options_.seeding.alpha_threshold) {
-              const float rendered_depth = render_.depth.at(0, v, u) / alpha;
-              if (std::abs(rendered_depth - depth) <= options_.seeding.depth_error_ratio * depth) {
-                continue;
-              }
-            }
-          }
-          candidates.push_back({u, v, depth});
-        }
-      }
-    }
-  }
-  if (candidates.empty()) return 0;
-
-  std::size_t count = candidates.size();
-  const std::size_t budget = options_.densify.max_gaussians;
-  if (count > budget) count = budget;
-  if (model_.size() + count > budget) PruneLeastOpaque(model_.size() + count - budget);
-  if (count < candidates.size()) {
-    // More seeds than the whole budget: keep an even subset.
-    std::vector<Candidate> subset;
-    subset.reserve(count);
-    for (std::size_t k = 0; k < count; ++k)
-      subset.push_back(candidates[k * candidates.size() / count]);
-    candidates.swap(subset);
-  }
-
-  ChangedOnHost();
-  const std::size_t first = AppendAll(count);
-  const double focal = 0.5 * (camera.fx() + camera.fy());
-  const float radius_per_metre = static_cast<float>(options_.seeding.radius_scale * stride / focal);
-  const float opacity_logit = Logit(options_.seeding.initial_opacity);
-  const bool have_semantic = !level.semantic.empty();
-  const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
-  const std::ptrdiff_t seeds = static_cast<std::ptrdiff_t>(count);
-#pragma omp parallel for num_threads(team) schedule(static) if (seeds > 4096)
-  for (std::ptrdiff_t k = 0; k < seeds; ++k) {
-    const Candidate& candidate = candidates[static_cast<std::size_t>(k)];
-    const std::size_t i = first + static_cast<std::size_t>(k);
-    const Eigen::Vector3d p_cam =
-        camera.BackProject(Eigen::Vector2d(candidate.u, candidate.v), candidate.depth);
-    const Eigen::Vector3d p_world = keyframe.T_world_cam * p_cam;
-    model_.position_x[i] = static_cast<float>(p_world.x());
-    model_.position_y[i] = static_cast<float>(p_world.y());
-    model_.position_z[i] = static_cast<float>(p_world.z());
-    model_.log_radius[i] = std::log(radius_per_metre * candidate.depth);
-    model_.opacity_logit[i] = opacity_logit;
-    for (int c = 0; c < 3; ++c) {
-      model_.sh_dc[3 * i + c] = (level.rgb.at(c, candidate.v, candidate.u) - 0.5f) / kShC0;
-      model_.semantic[3 * i + c] =
-          have_semantic ? level.semantic.at(c, candidate.v, candidate.u) : 0.0f;
-    }
-    model_.anchor_keyframe[i] = keyframe.id;
-  }
-  return count;
 }
 
 void GaussianMapper::UpdateKeyframePose(std::uint32_t id, const Pose& T_world_cam) {

@@ -58,6 +58,8 @@ TrackerOptions TrackerOptions::FromSettings(const Settings& settings) {
   options.min_initial_points = std::min(options.min_initial_points, settings.orb.n_features / 2);
   options.max_frames_between_keyframes =
       std::max(1, static_cast<int>(std::lround(settings.camera.fps)));
+  options.coverage_translation = settings.gaussian.keyframe_translation;
+  options.coverage_rotation_deg = settings.gaussian.keyframe_rotation;
   return options;
 }
 
@@ -72,6 +74,9 @@ void TrackerOptions::Check() const {
               min_inliers_after_relocalisation);
   RGBDS_CHECK(max_dropout_frames >= 0, "tracker max_dropout_frames is {}, expected >= 0",
               max_dropout_frames);
+  RGBDS_CHECK(coverage_translation >= 0.0 && coverage_rotation_deg >= 0.0,
+              "tracker coverage thresholds are {} m and {} degrees, expected >= 0 (0 = off)",
+              coverage_translation, coverage_rotation_deg);
   RGBDS_CHECK(max_frames_between_keyframes > 0,
               "tracker max_frames_between_keyframes is {}, expected > 0",
               max_frames_between_keyframes);
@@ -638,10 +643,24 @@ bool Tracker::NeedNewKeyFrame(int inliers) const {
   const bool c1b = mapper_idle;
   const bool c1c = inliers < reference_matches * 0.25 || need_close;
   const bool c2 = (inliers < reference_matches * reference_ratio || need_close) && inliers > 15;
-  if (!((c1a || c1b || c1c) && c2)) return false;
+  // Coverage of the dense map: far enough from the last keyframe, whatever the tracking.
+  const bool c3 = MovedFarFromLastKeyFrame() && inliers > 15;
+  if (!((c1a || c1b || c1c) && c2) && !c3) return false;
   if (mapper_idle) return true;
   sink_->InterruptBundleAdjustment();
   return sink_->QueuedKeyFrames() < 3;
+}
+
+bool Tracker::MovedFarFromLastKeyFrame() const {
+  if (last_keyframe_ == nullptr || !current_.T_cam_world) return false;
+  if (options_.coverage_translation <= 0.0 && options_.coverage_rotation_deg <= 0.0) return false;
+  // The camera-to-camera motion from the last keyframe (the map lock is held by the caller).
+  const Pose motion = *current_.T_cam_world * map_->KeyFramePose(last_keyframe_).inverse();
+  const double translation = motion.translation().norm();
+  const double rotation_deg =
+      Eigen::AngleAxisd(Eigen::Matrix3d(motion.linear())).angle() * 180.0 / M_PI;
+  return (options_.coverage_translation > 0.0 && translation >= options_.coverage_translation) ||
+         (options_.coverage_rotation_deg > 0.0 && rotation_deg >= options_.coverage_rotation_deg);
 }
 
 void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record) {

@@ -145,9 +145,17 @@ std::string SettingsYamlText(const SyntheticOptions& options, const PinholeCamer
   text += "ORBextractor.minThFAST: 7\n";
   text += "Dataset.layout: \"replica-semantic-nerf\"\n";
   // The main job's Gaussian budget (tools/demo.sh runs the full system on this sequence in a few
-  // minutes on 2 cores): a seeding grid of every 2nd pixel and a shorter final refinement.
+  // minutes on 2 cores): a seeding grid of every 2nd pixel, every pixel where the texture has
+  // detail and every 4th on flat colour, seeds also where the map's colour is wrong, and a
+  // shorter final refinement.
   text += "Gaussian.seedStride: 2\n";
+  text += "Gaussian.seedDetailStride: 1\n";
+  text += "Gaussian.seedFlatContrast: 0.03\n";
+  text += "Gaussian.seedColourError: 0.15\n";
   text += "Gaussian.finalIterations: 500\n";
+  // A keyframe at least every 15 degrees or 0.4 m, so that the map sees the whole sweep.
+  text += "Gaussian.keyframeRotation: 15\n";
+  text += "Gaussian.keyframeTranslation: 0.4\n";
   return text;
 }
 

@@ -33,7 +33,7 @@ data=$work/synth
 settings=$work/settings.yaml
 cp "$data/settings.yaml" "$settings"
 # A small Gaussian budget keeps the run folder (two PLY maps, the map database) a few MB.
-printf 'Gaussian.seedStride: 4\nGaussian.maxGaussians: 20000\n' >>"$settings"
+printf 'Gaussian.seedStride: 4\nGaussian.seedDetailStride: 0\nGaussian.maxGaussians: 20000\n' >>"$settings"
 budget=(--iterations-per-keyframe 3 --final-iterations 10 --final-ba 5 --no-eval)
 
 # A first run on the small disk, then the disk filled to leave 32 KiB, then the run again into the

@@ -21,7 +21,7 @@ data=$work/synth
 "$binary" synth --out "$data" --frames 40 --seed 2 --fps 10 >/dev/null 2>&1 || fail "synth exited non-zero"
 settings=$work/settings.yaml
 cp "$data/settings.yaml" "$settings"
-echo "Gaussian.seedStride: 4" >>"$settings"
+printf 'Gaussian.seedStride: 4\nGaussian.seedDetailStride: 0\n' >>"$settings"
 budget=(--iterations-per-keyframe 3 --final-iterations 10 --final-ba 5)
 
 run=$work/run

@@ -37,6 +37,7 @@ inline SystemOptions TestOptions(bool sequential) {
   options.final_iterations = 10;
   options.final_bundle_iterations = 5;
   options.gaussian.seeding.stride = 4;
+  options.gaussian.seeding.detail_stride = 0;  // a coarse, fast map
   options.gaussian.threads = 1;
   options.train_when_idle = false;
   return options;

@@ -81,6 +81,81 @@ TEST(GaussianMapper, SeedsOnlyWhereTheMapDoesNotExplainTheView) {
   EXPECT_LE(seeded, first / 2 + first / 10);
 }
 
+// Plane images whose left half is one flat grey and whose right half is a 1-pixel checkerboard.
+ImagePyramidInput HalfFlatHalfDetailed(float depth) {
+  ImagePyramidInput images = PlaneImages(depth);
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) {
+      const unsigned char grey = u < kWidth / 2 ? 128 : ((u + v) % 2 == 0 ? 30 : 220);
+      images.rgb.at<cv::Vec3b>(v, u) = cv::Vec3b(grey, grey, grey);
+    }
+  }
+  return images;
+}
+
+TEST(GaussianMapper, AdaptiveSeedingIsFineOnDetailAndCoarseOnFlatColour) {
+  GaussianMapperOptions options = TestOptions();
+  options.seeding.stride = 2;
+  options.seeding.detail_stride = 1;
+  options.seeding.flat_contrast = 0.02f;
+  GaussianMapper mapper(kCamera, options);
+  const std::size_t seeded = mapper.AddKeyframe(0, Pose::Identity(), HalfFlatHalfDetailed(2.0f));
+  // Flat half: one seed per 4 x 4 pixels; detailed half: one per pixel.
+  const std::size_t half = static_cast<std::size_t>(kWidth / 2) * kHeight;
+  EXPECT_EQ(seeded, half / 16 + half);
+  const GaussianModel& model = mapper.model();
+  std::size_t flat = 0;
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    const double radius = std::exp(model.log_radius[i]);
+    const double cell = model.position_x[i] < 0.0f ? 4.0 : 1.0;  // the left half is at x < 0
+    EXPECT_NEAR(radius, 0.5 * cell * 2.0 / 48.0, 1e-6) << "Gaussian " << i;
+    flat += model.position_x[i] < 0.0f;
+  }
+  EXPECT_EQ(flat, half / 16);
+  // Off, the same images give the plain stride-2 grid.
+  GaussianMapper plain(kCamera, [] {
+    GaussianMapperOptions o = TestOptions();
+    o.seeding.stride = 2;
+    return o;
+  }());
+  EXPECT_EQ(plain.AddKeyframe(0, Pose::Identity(), HalfFlatHalfDetailed(2.0f)),
+            static_cast<std::size_t>(kWidth / 2) * (kHeight / 2));
+}
+
+TEST(GaussianMapper, ColourErrorSeedsWhereTheMapHasTheRightDepthButTheWrongColour) {
+  for (const float colour_error : {0.0f, 0.2f}) {
+    SCOPED_TRACE(testing::Message() << "colour_error " << colour_error);
+    GaussianMapperOptions options = TestOptions();
+    options.seeding.colour_error = colour_error;
+    GaussianMapper mapper(kCamera, options);
+    const std::size_t first = mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+    // The same surface seen again, its right half repainted white: geometry is explained.
+    ImagePyramidInput repainted = PlaneImages(2.0f);
+    repainted.rgb(cv::Rect(kWidth / 2, 0, kWidth / 2, kHeight)).setTo(cv::Scalar(255, 255, 255));
+    const std::size_t seeded = mapper.AddKeyframe(1, Pose::Identity(), repainted);
+    if (colour_error == 0.0f) {
+      EXPECT_LT(seeded, first / 20);
+    } else {
+      // The repainted half is off in colour by more than 0.2 almost everywhere (the plane's
+      // texture is darker than 0.8 there); the other half is not.
+      EXPECT_GE(seeded, first / 2 - first / 5);
+      EXPECT_LE(seeded, first / 2 + first / 10);
+    }
+  }
+}
+
+TEST(GaussianMapper, RejectsAdaptiveSeedingOutOfRange) {
+  GaussianMapperOptions options = TestOptions();
+  options.seeding.detail_stride = 4;  // not finer than the stride
+  EXPECT_THROW(options.Check(), Error);
+  options = TestOptions();
+  options.seeding.flat_contrast = 1.5f;
+  EXPECT_THROW(options.Check(), Error);
+  options = TestOptions();
+  options.seeding.colour_error = -0.1f;
+  EXPECT_THROW(options.Check(), Error);
+}
+
 TEST(GaussianMapper, PoseUpdateMovesTheAnchoredGaussiansRigidly) {
   GaussianMapper mapper(kCamera, TestOptions());
   const Pose pose_a = Pose::Identity();

@@ -161,6 +161,54 @@ TEST_F(TrackerEndToEnd, SequentialModeTracksEveryFrameWithinTheAteBound) {
   ExpectNoWrongStep(result.trajectory, sequence_->ReferenceOf(frames), 0.025);
 }
 
+// Rotation (degrees) and translation (metres) between two ground-truth poses.
+std::pair<double, double> MotionBetween(const Pose& a, const Pose& b) {
+  const Pose motion = a.inverse() * b;
+  return {Eigen::AngleAxisd(Eigen::Matrix3d(motion.linear())).angle() * 180.0 / M_PI,
+          motion.translation().norm()};
+}
+
+// The dense-map coverage rule (TrackerOptions::coverage_*): keyframes follow the camera's motion
+// even while tracking is strong, so no stretch of the sweep goes unseen by GaussianMapping.
+TEST_F(TrackerEndToEnd, CoverageRuleBoundsTheMotionBetweenKeyframes) {
+  const std::vector<FrameData> frames = sequence_->Frames(0, test_support::kTrackedFrames);
+  TrackerOptions options = test_support::TestTrackerOptions(sequence_->settings());
+  const RunResult plain = RunSequential(options, sequence_->camera(), frames);
+  options.coverage_rotation_deg = 6.0;
+  options.coverage_translation = 0.15;
+  const RunResult covered = RunSequential(options, sequence_->camera(), frames);
+  ASSERT_EQ(covered.stats.size(), frames.size());
+  double step_rotation = 0.0;  // the largest motion of one frame
+  double step_translation = 0.0;
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    const auto [rotation, translation] =
+        MotionBetween(*frames[i - 1].T_world_cam, *frames[i].T_world_cam);
+    step_rotation = std::max(step_rotation, rotation);
+    step_translation = std::max(step_translation, translation);
+  }
+  std::size_t last_keyframe = 0;
+  double worst_rotation = 0.0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(covered.stats[i].state, TrackingState::kOk) << "frame " << i;
+    if (i == 0 || !covered.stats[i].keyframe) continue;
+    const auto [rotation, translation] =
+        MotionBetween(*frames[last_keyframe].T_world_cam, *frames[i].T_world_cam);
+    // A keyframe is made on the first frame past either threshold (or earlier, by ORB-SLAM's
+    // rule): at most one frame's motion beyond each (with the estimate's error of a few
+    // millimetres and tenths of a degree).
+    EXPECT_TRUE(rotation <= 6.0 + step_rotation + 0.5 &&
+                translation <= 0.15 + step_translation + 0.01)
+        << "keyframes at frames " << last_keyframe << " and " << i << ": " << rotation
+        << " degrees, " << translation << " m apart";
+    worst_rotation = std::max(worst_rotation, rotation);
+    last_keyframe = i;
+  }
+  EXPECT_GT(KeyFramesMade(covered), KeyFramesMade(plain)) << "the rule adds keyframes";
+  EXPECT_LT(test_support::AteRmse(covered.trajectory, sequence_->ReferenceOf(frames)),
+            kSequentialAteBound);
+  RecordProperty("worst_rotation_between_keyframes_deg", std::to_string(worst_rotation));
+}
+
 TEST_F(TrackerEndToEnd, SequentialModeIsDeterministic) {
   const std::vector<FrameData> frames = sequence_->Frames(0, 40);
   const RunResult first = Run(frames);

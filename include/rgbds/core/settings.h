@@ -104,6 +104,16 @@ struct GaussianOptions {
   double keyframe_rotation = 0.0;
   // Gaussian.seedStride: pixel stride of the seeding grid on a new keyframe (level 0 pixels).
   int seed_stride = 1;
+  // Gaussian.seedDetailStride: stride of the seeding grid where the image has detail (luminance
+  // range over a grid pixel's own pixels above Gaussian.seedDetailContrast); 0 = off.
+  int seed_detail_stride = 0;
+  double seed_detail_contrast = 0.1;
+  // Gaussian.seedFlatContrast: a 2x2-grid-pixel cell varying less than this gets one seed of
+  // twice the radius (0 = off).
+  double seed_flat_contrast = 0.0;
+  // Gaussian.seedColourError: also seed where the map explains alpha and depth but its colour is
+  // off by more than this (0..1, max over channels; 0 = off).
+  double seed_colour_error = 0.0;
   // Gaussian.coarseUsesPerLevel: a keyframe's first uses per pyramid level, coarsest first, before
   // it is trained at full resolution (0 = always full resolution: pyramid off).
   int coarse_uses_per_level = 3;

@@ -60,6 +60,17 @@ struct SeedingOptions {
   // of one grid cell at that depth, so neighbouring seeds overlap.
   float radius_scale = 0.5f;
   float initial_opacity = 0.9f;
+  // A grid that follows the image (both off by default). Detail: a grid pixel whose own stride x
+  // stride pixels vary in luminance by more than `detail_contrast` (max - min, 0..1) is replaced
+  // by the grid of `detail_stride` (< stride) over those pixels, with radii to match. Flat: a
+  // 2 stride x 2 stride cell that varies by less than `flat_contrast` gets one seed of twice the
+  // radius instead of four. (Cells then are 2 stride wide for the block order.)
+  int detail_stride = 0;  // 0 = off
+  float detail_contrast = 0.1f;
+  float flat_contrast = 0.0f;  // 0 = off
+  // Error-driven: a grid pixel the map explains in alpha and depth is still seeded where its
+  // rendered colour is off by more than this (max over channels, 0..1; 0 = off).
+  float colour_error = 0.0f;
 
   void Check() const;
 };

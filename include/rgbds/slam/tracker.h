@@ -47,6 +47,13 @@ struct TrackerOptions {
   int min_inliers_after_relocalisation = 50;
   // Keyframe decision: one at least every max_frames_between_keyframes frames (Camera.fps).
   int max_frames_between_keyframes = 30;
+  // Dense-map coverage (Gaussian.keyframeTranslation / Gaussian.keyframeRotation): a tracked
+  // frame this far (metres / degrees) from the last keyframe becomes one even while tracking is
+  // strong, so that GaussianMapping gets a view of everything the camera sweeps past (ORB-SLAM's
+  // rule alone lets a fast sweep over a well-tracked scene go 40 frames and 36 degrees without a
+  // keyframe, and the map has a hole there). 0 = off.
+  double coverage_translation = 0.0;
+  double coverage_rotation_deg = 0.0;
   // Fewer tracked close points than this (with enough untracked close ones) asks for a keyframe.
   int min_tracked_close_points = 100;
   // Each new keyframe gets map points for its closest untracked keypoints with depth: all those
@@ -153,6 +160,9 @@ class Tracker {
   // points (temporary motion-model points not counted).
   int OptimizeAndKeepInliers();
   bool NeedNewKeyFrame(int inliers) const;
+  // Whether the current frame is coverage_translation / coverage_rotation_deg from the last
+  // keyframe (with the map's read lock held).
+  bool MovedFarFromLastKeyFrame() const;
   // Makes the current frame a keyframe; `record` (the frame's pose relative to its reference)
   // is re-based on the new keyframe.
   void CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record);

@@ -22,6 +22,7 @@ rm -rf "$seeds"
 mkdir -p "$seeds"/{settings,ply,trajectory,map_database,vocabulary}
 # 640x480: tracking needs the full resolution's features for the map database to hold keyframes.
 "$binary" synth --out "$work/synth" --frames 6 --threads 1 >/dev/null 2>&1
+sed -i -E '/^Gaussian\.(seedStride|seedDetailStride|maxGaussians):/d' "$work/synth/settings.yaml"
 printf 'Gaussian.seedStride: 8\nGaussian.seedDetailStride: 0\nGaussian.maxGaussians: 3000\n' >>"$work/synth/settings.yaml"
 "$binary" run --config "$work/synth/settings.yaml" --dataset "$work/synth" --out "$work/run" \
   --iterations-per-keyframe 2 --final-iterations 2 --final-ba 2 --threads 1 --device cpu \

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <unordered_set>
@@ -405,10 +406,21 @@ Settings ParseSettings(const std::string& yaml_text, const std::string& source_n
     ThrowError("{}: expected a map of 'Key.name: value' lines at the top level", source_name);
   }
   // YAML allows a list or a map as a key ("? [a, b]: 1"); a settings key is always one word.
+  // A key given twice is refused: yaml-cpp would read the first and silently ignore the other
+  // (a line appended to override a value would do nothing).
+  std::map<std::string, int> first_line;
   for (const auto& entry : root) {
     if (!entry.first.IsScalar()) {
       ThrowError("{}:{}: a key is a list or map, expected a single 'Key.name'", source_name,
                  entry.first.Mark().line + 1);
+    }
+    const int line = entry.first.Mark().line + 1;
+    const auto [where, inserted] = first_line.emplace(entry.first.Scalar(), line);
+    if (!inserted) {
+      ThrowError(
+          "{}:{}: key '{}' is given a second time (first on line {}), expected each key "
+          "once (edit the first instead of adding another)",
+          source_name, line, entry.first.Scalar(), where->second);
     }
   }
 

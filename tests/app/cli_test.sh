@@ -67,6 +67,9 @@ expect_error "render a missing map" "nothing.ply" "$binary" render --map "$work/
 small=$work/small
 "$binary" synth --out "$small" --frames 12 --width 80 --height 60 --seed 5 >/dev/null 2>&1 ||
   fail "synth of the small sequence exited non-zero"
+# Its 12 frames sweep the whole loop, so the settings' coverage rule (a keyframe every 15 degrees)
+# would make every frame a keyframe: off here, keyframes by Gaussian.keyframeEvery alone.
+sed -i -E '/^Gaussian\.keyframe(Rotation|Translation):/d' "$small/settings.yaml"
 map_run=$work/map_run
 "$binary" map --config "$small/settings.yaml" --dataset "$small" --out "$map_run" --poses gt \
   --iterations-per-keyframe 5 --final-iterations 10 --threads 1 >"$work/map.txt" 2>"$work/map_stderr.txt" ||

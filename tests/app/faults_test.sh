@@ -31,8 +31,8 @@ poses() { grep -vc '^#' "$1"; }
 data=$work/synth
 "$binary" synth --out "$data" --frames 30 --seed 2 --fps 10 >/dev/null 2>&1 || fail "synth exited non-zero"
 settings=$work/settings.yaml
-cp "$data/settings.yaml" "$settings"
 # A small Gaussian budget keeps the run folder (two PLY maps, the map database) a few MB.
+grep -v -E '^Gaussian\.(seedStride|seedDetailStride|maxGaussians):' "$data/settings.yaml" >"$settings"
 printf 'Gaussian.seedStride: 4\nGaussian.seedDetailStride: 0\nGaussian.maxGaussians: 20000\n' >>"$settings"
 budget=(--iterations-per-keyframe 3 --final-iterations 10 --final-ba 5 --no-eval)
 

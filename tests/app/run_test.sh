@@ -20,7 +20,7 @@ poses() { grep -vc '^#' "$1"; }
 data=$work/synth
 "$binary" synth --out "$data" --frames 40 --seed 2 --fps 10 >/dev/null 2>&1 || fail "synth exited non-zero"
 settings=$work/settings.yaml
-cp "$data/settings.yaml" "$settings"
+grep -v -E '^Gaussian\.(seedStride|seedDetailStride):' "$data/settings.yaml" >"$settings"
 printf 'Gaussian.seedStride: 4\nGaussian.seedDetailStride: 0\n' >>"$settings"
 budget=(--iterations-per-keyframe 3 --final-iterations 10 --final-ba 5)
 

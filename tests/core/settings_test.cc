@@ -105,6 +105,15 @@ TEST(Settings, ReadsOrbSlam3FileUnchanged) {
   EXPECT_EQ(settings.eval.alignment, "se3");
 }
 
+TEST(Settings, RefusesAKeyGivenTwice) {
+  // yaml-cpp would read the first and ignore the second: an appended override would do nothing.
+  const std::string error =
+      ErrorOf(std::string(kOrbSlam3Tum1) + "Gaussian.seedStride: 2\nGaussian.seedStride: 4\n");
+  EXPECT_NE(error.find("key 'Gaussian.seedStride' is given a second time"), std::string::npos)
+      << error;
+  EXPECT_NE(error.find("first on line"), std::string::npos) << error;
+}
+
 TEST(Settings, ReadsProjectSectionsAndRescale) {
   std::string text = kOrbSlam3Tum1;
   text +=

@@ -4,7 +4,7 @@
     python3 tools/plot_quality_curve.py --out FILE.svg TABLE.txt [TABLE.txt ...]
 
 Each table is the standard output of `rgbds_mapping_curve` (tools/quality_curve.sh writes them);
-its file name (without .txt) labels the curve. Only the Python standard library is used.
+its file name (without .txt and a leading "quality_curve_") labels the curve. Only the Python standard library is used.
 """
 import argparse
 import math
@@ -40,8 +40,12 @@ def main():
                         "ground-truth poses, 2 CPU cores")
     parser.add_argument("tables", nargs="+")
     arguments = parser.parse_args()
-    curves = [(os.path.splitext(os.path.basename(path))[0], read_table(path))
-              for path in arguments.tables]
+    curves = []
+    for path in arguments.tables:
+        name = os.path.splitext(os.path.basename(path))[0]
+        if name.startswith("quality_curve_"):
+            name = name[len("quality_curve_"):]
+        curves.append((name, read_table(path)))
 
     width, height = 760, 430
     left, right, top, bottom = 64, 190, 40, 56

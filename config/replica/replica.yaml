@@ -30,6 +30,15 @@ Gaussian.lambdaRgb: 0.2
 Gaussian.lambdaSemantic: 0.2
 Gaussian.useDepth: 1
 Gaussian.useSemantic: 0
+# Seeding that follows the image (README, "Map quality per CPU-second"): a stride-2 grid,
+# every pixel where the texture has detail, one seed per 4x4 pixels on flat paint (most of a
+# Replica room), and seeds where the map has the right depth but the wrong colour. On
+# office0 it cuts the first keyframe from 815k Gaussians to 87k and doubles the iteration rate,
+# with a better PSNR on the frames that are not keyframes.
+Gaussian.seedStride: 2
+Gaussian.seedDetailStride: 1
+Gaussian.seedFlatContrast: 0.03
+Gaussian.seedColourError: 0.15
 
 # --- Evaluation (this project) ----------------------------------------------------------------
 Eval.maxTimeDifference: 0.02

@@ -422,6 +422,8 @@ int RunRun(const RunArguments& arguments) {
   system.SetFrameLoaders(
       [run_dataset](std::size_t frame_index) { return run_dataset->Load(frame_index); },
       std::move(map_frames));
+  // Ctrl-C during a wait for GaussianMapping stops reading at once, not when the mapper caught up.
+  system.SetWaitInterrupt([] { return StopSignals::Stopped(); });
   RunProgress progress(frames, options.gaussian_mapping ? options.final_iterations : 0, start,
                        &log);
 

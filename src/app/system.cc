@@ -186,7 +186,7 @@ void System::WaitForGaussianMapping() {
   auto lag = [this] { return tap_->QueuedKeyFrames() + gaussian_thread_->keyframes_behind(); };
   if (lag() <= options_.gaussian_max_lag) return;
   const auto start = std::chrono::steady_clock::now();
-  while (lag() > options_.gaussian_max_lag) {
+  while (lag() > options_.gaussian_max_lag && !(wait_interrupted_ && wait_interrupted_())) {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   mapping_wait_seconds_ =
@@ -197,8 +197,10 @@ void System::WaitForGaussianMapping() {
 std::vector<double> System::KeyframeSeedingDelays() const {
   std::vector<double> delays;
   if (gaussian_thread_ == nullptr) return delays;
+  const std::vector<GaussianMappingThread::SeedingTime> seeded_at =
+      gaussian_thread_->seeding_times();
   const std::lock_guard<std::mutex> lock(images_mutex_);
-  for (const auto& [id, seeded] : gaussian_thread_->seeding_times()) {
+  for (const auto& [id, seeded] : seeded_at) {
     const auto created = keyframe_created_.find(id);
     if (created == keyframe_created_.end()) continue;
     delays.push_back(std::chrono::duration<double>(seeded - created->second).count());

@@ -99,7 +99,8 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
           const int v1 = std::min(height, v0 + cell);
           if (seeding.flat_contrast > 0.0f &&
               ContrastOf(level.rgb, u0, v0, u1, v1) < seeding.flat_contrast) {
-            consider(u0 + stride, v0 + stride, 2 * stride);  // one seed for the flat cell
+            // One seed for the flat cell, at its centre (inside a partial cell at the border).
+            consider(std::min(u0 + stride, u1 - 1), std::min(v0 + stride, v1 - 1), 2 * stride);
             continue;
           }
           // Four grid pixels, each at the detail stride where its own pixels vary.

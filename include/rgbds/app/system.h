@@ -127,6 +127,11 @@ class System {
   // Tracks one frame (queued in threaded mode). Its images are shared, not copied: the caller
   // must not write into them afterwards.
   void AddFrame(const FrameData& frame);
+  // A check AddFrame() makes while it waits for GaussianMapping (gaussian_max_lag): when it
+  // returns true the wait ends at once (e.g. Ctrl-C asked the run to stop reading frames).
+  void SetWaitInterrupt(std::function<bool()> interrupted) {
+    wait_interrupted_ = std::move(interrupted);
+  }
   // Frames waiting for the tracker (threaded mode; realtime feeding drops a frame instead of
   // waiting when the tracker is behind).
   std::size_t QueuedFrames() const;
@@ -224,6 +229,7 @@ class System {
   std::atomic<int> state_{0};
   std::atomic<std::size_t> gaussian_keyframes_sent_{0};  // in this run (not a loaded map's)
   std::atomic<double> mapping_wait_seconds_{0.0};
+  std::function<bool()> wait_interrupted_;  // see SetWaitInterrupt
 
   // Sequential mode.
   std::unique_ptr<slam::LocalMapper> inline_mapper_;

@@ -105,8 +105,10 @@ TEST(SystemTest, SequentialRunIsDeterministic) {
 // The offline pace (SystemOptions::gaussian_max_lag): AddFrame() holds the stream back while
 // GaussianMapping lags, so the mapper's queue stays short. Without the wait this sequence (a
 // keyframe every few frames, tracked in ~10 ms each, 30 iterations of ~10 ms per keyframe) runs
-// several keyframes ahead of the mapper (9 queued when measured, 1 with the wait).
-TEST(SystemTest, ThreadedRunWaitsForGaussianMappingWhenItLags) {
+// several keyframes ahead of the mapper (9 queued when measured, 1 with the wait). Not named
+// Threaded*: tools/tsan.sh runs those, and these 600 iterations take many minutes under
+// ThreadSanitizer; the threaded runs there wait for the mapper at the default lag too.
+TEST(SystemTest, PacedRunWaitsForGaussianMappingWhenItLags) {
   for (const std::size_t max_lag : {std::size_t{0}, std::size_t{1}}) {
     SCOPED_TRACE(testing::Message() << "max lag " << max_lag);
     SystemOptions options = TestOptions(false);

@@ -78,7 +78,8 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
     candidates.push_back({u, v, depth, static_cast<float>(grid_stride)});
   };
 
-  const bool adaptive = seeding.detail_stride > 0 || seeding.flat_contrast > 0.0f;
+  const int fine = seeding.detail_stride;  // 0 (off) or below stride (SeedingOptions::Check)
+  const bool adaptive = fine > 0 || seeding.flat_contrast > 0.0f;
   // Blocks of kBlock x kBlock cells, row-major inside a block and among blocks, so that
   // consecutive rows lie close together in space (ViewCuller's chunks). A cell is one grid pixel
   // (stride x stride pixels), or with the adaptive grid 2 stride x 2 stride pixels.
@@ -106,10 +107,8 @@ std::size_t GaussianMapper::Seed(const Keyframe& keyframe) {
           // Four grid pixels, each at the detail stride where its own pixels vary.
           for (int sv = v0; sv < v1; sv += stride) {
             for (int su = u0; su < u1; su += stride) {
-              const int fine = seeding.detail_stride;
-              if (fine > 0 && fine < stride &&
-                  ContrastOf(level.rgb, su, sv, std::min(width, su + stride),
-                             std::min(height, sv + stride)) > seeding.detail_contrast) {
+              if (fine > 0 && ContrastOf(level.rgb, su, sv, std::min(width, su + stride),
+                                         std::min(height, sv + stride)) > seeding.detail_contrast) {
                 for (int v = sv + fine / 2; v < std::min(v1, sv + stride); v += fine) {
                   for (int u = su + fine / 2; u < std::min(u1, su + stride); u += fine) {
                     consider(u, v, fine);

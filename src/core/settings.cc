@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 #include <unordered_set>
+#include <utility>
 
 #include <yaml-cpp/yaml.h>
 
@@ -224,6 +225,14 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.densifyGradient", &gaussian->densify_gradient);
   reader.Read("Gaussian.pruneOpacity", &gaussian->prune_opacity);
   reader.Read("Gaussian.exposure", &gaussian->exposure);
+  reader.Read("Gaussian.positionLr", &gaussian->position_lr);
+  reader.Read("Gaussian.positionLrFinal", &gaussian->position_lr_final);
+  reader.Read("Gaussian.positionLrSteps", &gaussian->position_lr_steps);
+  reader.Read("Gaussian.radiusLr", &gaussian->radius_lr);
+  reader.Read("Gaussian.opacityLr", &gaussian->opacity_lr);
+  reader.Read("Gaussian.colourLr", &gaussian->colour_lr);
+  reader.Read("Gaussian.shRestLr", &gaussian->sh_rest_lr);
+  reader.Read("Gaussian.semanticLr", &gaussian->semantic_lr);
 }
 
 void ParseEval(KeyReader& reader, EvalOptions* eval) {
@@ -357,6 +366,18 @@ void GaussianOptions::Check() const {
               "key 'Gaussian.pruneOpacity' is {}, expected an opacity in [0, 1)", prune_opacity);
   RGBDS_CHECK(exposure == "off" || exposure == "global" || exposure == "channel",
               "key 'Gaussian.exposure' is '{}', expected off, global or channel", exposure);
+  const std::pair<const char*, double> rates[] = {
+      {"positionLr", position_lr}, {"positionLrFinal", position_lr_final},
+      {"radiusLr", radius_lr},     {"opacityLr", opacity_lr},
+      {"colourLr", colour_lr},     {"shRestLr", sh_rest_lr},
+      {"semanticLr", semantic_lr}};
+  for (const auto& [key, rate] : rates) {
+    RGBDS_CHECK(std::isfinite(rate) && rate > 0.0 && rate < 10.0,
+                "key 'Gaussian.{}' is {}, expected a learning rate in (0, 10)", key, rate);
+  }
+  RGBDS_CHECK(position_lr_steps >= 1,
+              "key 'Gaussian.positionLrSteps' is {}, expected a positive step count",
+              position_lr_steps);
 }
 
 void EvalOptions::Check() const {

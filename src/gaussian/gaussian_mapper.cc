@@ -115,6 +115,14 @@ GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions&
   options.loss.depth_weight = static_cast<float>(settings.depth_weight);
   options.loss.semantic_weight = static_cast<float>(settings.semantic_weight);
   options.exposure.mode = ParseExposureMode(settings.exposure, "key 'Gaussian.exposure'");
+  options.adam.position.lr_init = settings.position_lr;
+  options.adam.position.lr_final = settings.position_lr_final;
+  options.adam.position.max_steps = settings.position_lr_steps;
+  options.adam.log_radius_lr = settings.radius_lr;
+  options.adam.opacity_lr = settings.opacity_lr;
+  options.adam.sh_dc_lr = settings.colour_lr;
+  options.adam.sh_rest_lr = settings.sh_rest_lr;
+  options.adam.semantic_lr = settings.semantic_lr;
   return options;
 }
 

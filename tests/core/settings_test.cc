@@ -144,6 +144,27 @@ TEST(Settings, ReadsProjectSectionsAndRescale) {
   EXPECT_DOUBLE_EQ(effective.fx(), 517.306408 / 2);
 }
 
+TEST(Settings, ReadsTheLearningRates) {
+  const Settings defaults = ParseSettings(kOrbSlam3Tum1, "x.yaml");
+  EXPECT_DOUBLE_EQ(defaults.gaussian.position_lr, 1.6e-4);  // 3DGS's rates by default
+  EXPECT_DOUBLE_EQ(defaults.gaussian.opacity_lr, 5e-2);
+  const Settings settings = ParseSettings(
+      std::string(kOrbSlam3Tum1) +
+          "Gaussian.positionLr: 3e-4\nGaussian.positionLrFinal: 3e-6\n"
+          "Gaussian.positionLrSteps: 5000\nGaussian.radiusLr: 0.01\nGaussian.opacityLr: 0.1\n"
+          "Gaussian.colourLr: 0.005\nGaussian.shRestLr: 0.0002\nGaussian.semanticLr: 0.004\n",
+      "x.yaml");
+  const GaussianOptions& gaussian = settings.gaussian;
+  EXPECT_DOUBLE_EQ(gaussian.position_lr, 3e-4);
+  EXPECT_DOUBLE_EQ(gaussian.position_lr_final, 3e-6);
+  EXPECT_EQ(gaussian.position_lr_steps, 5000);
+  EXPECT_DOUBLE_EQ(gaussian.radius_lr, 0.01);
+  EXPECT_DOUBLE_EQ(gaussian.opacity_lr, 0.1);
+  EXPECT_DOUBLE_EQ(gaussian.colour_lr, 0.005);
+  EXPECT_DOUBLE_EQ(gaussian.sh_rest_lr, 0.0002);
+  EXPECT_DOUBLE_EQ(gaussian.semantic_lr, 0.004);
+}
+
 TEST(Settings, ReadsOrbSlam2StyleKeys) {
   const char* text = R"(%YAML:1.0
 Camera.fx: 535.4
@@ -255,6 +276,12 @@ INSTANTIATE_TEST_SUITE_P(
                 "Gaussian.keyframeImageCacheMB: -5", "Gaussian.keyframeImageCacheMB"},
         BadCase{"no_keyframe_rule", "Gaussian.keyframeEvery", "Gaussian.keyframeEvery: 0",
                 "keyframeEvery"},
+        BadCase{"zero_position_lr", "Gaussian.positionLr", "Gaussian.positionLr: 0",
+                "'Gaussian.positionLr' is 0, expected a learning rate"},
+        BadCase{"negative_opacity_lr", "Gaussian.opacityLr", "Gaussian.opacityLr: -0.1",
+                "'Gaussian.opacityLr' is -0.1"},
+        BadCase{"zero_lr_steps", "Gaussian.positionLrSteps", "Gaussian.positionLrSteps: 0",
+                "'Gaussian.positionLrSteps' is 0"},
         BadCase{"bad_protocol", "Eval.protocol", "Eval.protocol: \"every-0\"", "Eval.protocol"},
         BadCase{"bad_alignment", "Eval.alignment", "Eval.alignment: \"affine\"", "Eval.alignment"},
         BadCase{"negative_rpe_delta", "Eval.rpeFrameDelta", "Eval.rpeFrameDelta: -1",

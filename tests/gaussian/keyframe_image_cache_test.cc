@@ -280,6 +280,27 @@ TEST(KeyframeImageCache, ImagesOfTheWrongSizeFromTheSourceNameTheKeyframe) {
   }
 }
 
+TEST(GaussianMapperOptions, LearningRatesComeFromTheSettings) {
+  GaussianOptions settings;
+  settings.position_lr = 3e-4;
+  settings.position_lr_final = 2e-6;
+  settings.position_lr_steps = 7000;
+  settings.radius_lr = 0.01;
+  settings.opacity_lr = 0.2;
+  settings.colour_lr = 0.004;
+  settings.sh_rest_lr = 3e-4;
+  settings.semantic_lr = 0.006;
+  const AdamOptions adam = GaussianMapperOptions::FromSettings(settings).adam;
+  EXPECT_DOUBLE_EQ(adam.position.lr_init, 3e-4);
+  EXPECT_DOUBLE_EQ(adam.position.lr_final, 2e-6);
+  EXPECT_EQ(adam.position.max_steps, 7000);
+  EXPECT_DOUBLE_EQ(adam.log_radius_lr, 0.01);
+  EXPECT_DOUBLE_EQ(adam.opacity_lr, 0.2);
+  EXPECT_DOUBLE_EQ(adam.sh_dc_lr, 0.004);
+  EXPECT_DOUBLE_EQ(adam.sh_rest_lr, 3e-4);
+  EXPECT_DOUBLE_EQ(adam.semantic_lr, 0.006);
+}
+
 TEST(KeyframeImageCache, BudgetComesFromTheSettings) {
   GaussianOptions settings;
   EXPECT_EQ(GaussianMapperOptions::FromSettings(settings).keyframe_image_cache_bytes,

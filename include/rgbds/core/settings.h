@@ -124,6 +124,19 @@ struct GaussianOptions {
   double densify_gradient = 0.002;
   // Gaussian.pruneOpacity: Gaussians less opaque than this are pruned.
   double prune_opacity = 0.005;
+  // Gaussian.positionLr / positionLrFinal / positionLrSteps: the position step size (metres per
+  // step), decayed log-linearly from the first to the second over that many optimiser steps and
+  // held there (3DGS's schedule: 1.6e-4 to 1.6e-6 over 30000 steps).
+  double position_lr = 1.6e-4;
+  double position_lr_final = 1.6e-6;
+  int position_lr_steps = 30000;
+  // Gaussian.radiusLr, opacityLr, colourLr, shRestLr, semanticLr: Adam rates of the log radius,
+  // the opacity logit, the colour's SH DC term, its higher SH terms and the semantic colour.
+  double radius_lr = 5e-3;
+  double opacity_lr = 5e-2;
+  double colour_lr = 2.5e-3;
+  double sh_rest_lr = 1.25e-4;
+  double semantic_lr = 2.5e-3;
   // Gaussian.exposure: per-keyframe exposure compensation of the rendered colour: off, global
   // (one gain and bias per keyframe) or channel (one per colour channel).
   std::string exposure = "off";

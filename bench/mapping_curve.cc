@@ -155,12 +155,15 @@ int Run(const Arguments& arguments) {
     checkpoints.assign(1, 0.0);
     next = 0;
     report_due();
-    return 0;
+  } else {
+    while (next < checkpoints.size()) {
+      mapper.Step();
+      report_due();
+    }
   }
-  while (next < checkpoints.size()) {
-    mapper.Step();
-    report_due();
-  }
+  const GaussianMapperStats stats = mapper.stats();
+  std::printf("# seeded %zu, cloned %zu, split %zu, pruned %zu (%zu by contribution)\n",
+              stats.seeded, stats.cloned, stats.split, stats.pruned, stats.pruned_contribution);
   return 0;
 }
 

@@ -5,11 +5,12 @@
 # mapping seconds are printed beside the quality, so rows compare per iteration and per second.
 #
 #   bash tools/ablation.sh [--dataset DIR] [--config FILE] [--frames 50] [--final 500]
-#                          [--out DIR]
+#                          [--out DIR] [--rows REGEX]
 #
 # Defaults: data/synthetic with its own settings (the main job's). Writes DIR/ablation.md (a
 # Markdown table) and DIR/<row>.txt (each rgbds_mapping_curve output); default DIR
-# out/ablation. Run it on an otherwise idle machine: the seconds are wall time.
+# out/ablation. --rows runs only the rows whose name matches the (grep -E) pattern, e.g.
+# --rows 'default|_lr_' for the learning-rate rows. Run it on an otherwise idle machine: the seconds are wall time.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_BUILD_DIR:-$root/build}
@@ -18,6 +19,7 @@ config=""
 frames=50
 final=500
 out=$root/out/ablation
+row_pattern=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --dataset) dataset=$2; shift 2 ;;
@@ -25,7 +27,8 @@ while [ $# -gt 0 ]; do
     --frames) frames=$2; shift 2 ;;
     --final) final=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --rows) row_pattern=$2; shift 2 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "ablation.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -51,6 +54,15 @@ rows=(
   "sh_degree_1|Gaussian.shDegree 1|Gaussian.shDegree|1|"
   "no_pyramid|pyramid off (every iteration at full resolution)|||--no-pyramid"
   "seed_stride_2_plain|plain stride-2 seeding (no detail, flat or colour-error seeds)|Gaussian.seedDetailStride|0|"
+  "position_lr_x4|Gaussian.positionLr 6.4e-4 (x4)|Gaussian.positionLr|6.4e-4|"
+  "position_lr_x0.25|Gaussian.positionLr 4e-5 (x1/4)|Gaussian.positionLr|4e-5|"
+  "colour_lr_x2|Gaussian.colourLr 5e-3 (x2)|Gaussian.colourLr|5e-3|"
+  "colour_lr_x4|Gaussian.colourLr 1e-2 (x4)|Gaussian.colourLr|1e-2|"
+  "opacity_lr_x0.5|Gaussian.opacityLr 2.5e-2 (x1/2)|Gaussian.opacityLr|2.5e-2|"
+  "opacity_lr_x2|Gaussian.opacityLr 0.1 (x2)|Gaussian.opacityLr|0.1|"
+  "radius_lr_x2|Gaussian.radiusLr 1e-2 (x2)|Gaussian.radiusLr|1e-2|"
+  "radius_lr_x0.5|Gaussian.radiusLr 2.5e-3 (x1/2)|Gaussian.radiusLr|2.5e-3|"
+  "semantic_lr_x4|Gaussian.semanticLr 1e-2 (x4)|Gaussian.semanticLr|1e-2|"
 )
 {
   echo "| row | PSNR dB | SSIM | depth L1 cm | mIoU | iterations | Gaussians | mapping s |"
@@ -58,6 +70,7 @@ rows=(
 } >"$out/ablation.md"
 for row in "${rows[@]}"; do
   IFS='|' read -r name description key value flags <<<"$row"
+  if [ -n "$row_pattern" ] && ! grep -qE "$row_pattern" <<<"$name"; then continue; fi
   settings=$config
   if [ -n "$key" ]; then
     settings=$out/$name.yaml

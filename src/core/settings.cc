@@ -224,6 +224,7 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.densifyInterval", &gaussian->densify_interval);
   reader.Read("Gaussian.densifyGradient", &gaussian->densify_gradient);
   reader.Read("Gaussian.pruneOpacity", &gaussian->prune_opacity);
+  reader.Read("Gaussian.pruneContribution", &gaussian->prune_contribution);
   reader.Read("Gaussian.exposure", &gaussian->exposure);
   reader.Read("Gaussian.positionLr", &gaussian->position_lr);
   reader.Read("Gaussian.positionLrFinal", &gaussian->position_lr_final);
@@ -364,6 +365,10 @@ void GaussianOptions::Check() const {
               densify_gradient);
   RGBDS_CHECK(prune_opacity >= 0.0 && prune_opacity < 1.0,
               "key 'Gaussian.pruneOpacity' is {}, expected an opacity in [0, 1)", prune_opacity);
+  RGBDS_CHECK(std::isfinite(prune_contribution) && prune_contribution >= 0.0,
+              "key 'Gaussian.pruneContribution' is {}, expected 0 (off) or a positive number of "
+              "pixels",
+              prune_contribution);
   RGBDS_CHECK(exposure == "off" || exposure == "global" || exposure == "channel",
               "key 'Gaussian.exposure' is '{}', expected off, global or channel", exposure);
   const std::pair<const char*, double> rates[] = {

@@ -527,6 +527,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
       gradients->position_z[i] += static_cast<float>(chained.position.z);
       gradients->log_radius[i] += static_cast<float>(chained.log_radius);
       gradients->opacity_logit[i] += static_cast<float>(chained.opacity_logit);
+      gradients->contribution[i] += static_cast<float>(d[raster::kSlotWeight]);
       for (int c = 0; c < 3; ++c) {
         gradients->sh_dc[3 * i + c] += static_cast<float>(chained.sh_dc[c]);
         gradients->semantic[3 * i + c] += static_cast<float>(chained.semantic[c]);
@@ -534,6 +535,7 @@ void CpuRasterizer::Backward(const GaussianModel& model, const RenderView& view,
     }
   }
   gradients->AddRows(visible_rows_);
+  gradients->has_contribution = true;
   stats_.backward_pixel_evaluations = evaluations;
   UpdateMemoryStats();
 }

@@ -89,7 +89,7 @@ class CpuRasterizer final : public Rasterizer {
   std::vector<std::uint32_t> last_end_;            // [H, W]
   std::vector<raster::TileWorkspace> workspaces_;  // [threads]
   std::vector<std::int32_t> slot_base_;            // [M] first slot of Gaussian j minus its band
-  std::vector<float> slots_;                       // [S, 11] screen-space gradients
+  std::vector<float> slots_;                       // [S, 12] screen-space gradients
   std::vector<std::size_t> chunk_slots_;           // [threads + 1] slot offsets of the chunks
   // Work units (tiles in Forward(), bands in Backward()) by descending tile-entry count, so that
   // the dynamic schedule hands out the largest first: at coarse levels there are few units (80

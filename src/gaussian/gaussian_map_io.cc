@@ -13,10 +13,11 @@ namespace rgbds {
 namespace {
 
 constexpr BinaryFileKind kGaussianMapKind{
-    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 3};
+    {'R', 'G', 'B', 'D', 'S', 'G', 'S', 'M'}, "Gaussian map", 4};
 
 // Version 3 adds each keyframe's exposure (gain, bias, Adam moments and step count) after its
-// counters; earlier versions read as identity exposures.
+// counters; earlier versions read as identity exposures. Version 4 adds the contribution
+// statistics after the moment steps; earlier versions read as no view counted.
 constexpr std::size_t kExposureBytes = (3 + 3 + 6 + 6) * 4 + 8;
 
 void WriteExposure(const Exposure& exposure, BinaryFileWriter* out) {
@@ -190,6 +191,16 @@ void ReadRest(BinaryFileReader* in, GaussianMapData* data) {
         }
       }
     }
+    if (in->version() >= 4) {
+      state.contribution_max = ReadRows<float>(in, n, "contribution_max");
+      state.contribution_views = ReadRows<std::uint32_t>(in, n, "contribution_views");
+      state.pruned_contribution = in->U64();
+      for (const float value : state.contribution_max) {
+        if (!(value >= 0.0f) || !std::isfinite(value)) {
+          in->Fail("a contribution is {}, expected a finite value >= 0", value);
+        }
+      }
+    }
     data->info.iterations = state.iterations;
     data->info.has_training_state = true;
     data->training = std::move(state);
@@ -236,6 +247,9 @@ GaussianMapInfo WriteGaussianMap(const GaussianMapper& mapper, std::ostream& out
     writer.Array(state.second_moment[s]);
   }
   writer.Array(state.moment_step);
+  writer.Array(state.contribution_max);
+  writer.Array(state.contribution_views);
+  writer.U64(state.pruned_contribution);
   writer.Finish();
 
   GaussianMapInfo info;

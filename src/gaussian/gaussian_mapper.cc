@@ -86,6 +86,10 @@ void DensifyOptions::Check() const {
   RGBDS_CHECK(prune_opacity >= 0.0f && prune_opacity < 1.0f,
               "densify: prune_opacity is {}, expected [0, 1)", prune_opacity);
   RGBDS_CHECK(max_radius > 0.0f, "densify: max_radius is {}, expected > 0", max_radius);
+  RGBDS_CHECK(std::isfinite(prune_contribution) && prune_contribution >= 0.0f,
+              "densify: prune_contribution is {}, expected >= 0 (0 = off)", prune_contribution);
+  RGBDS_CHECK(contribution_views >= 1, "densify: contribution_views is {}, expected >= 1",
+              contribution_views);
   RGBDS_CHECK(visibility_window >= 1, "densify: visibility_window is {}, expected >= 1",
               visibility_window);
   RGBDS_CHECK(max_gaussians >= 1, "densify: max_gaussians is {}, expected >= 1", max_gaussians);
@@ -105,6 +109,7 @@ GaussianMapperOptions GaussianMapperOptions::FromSettings(const GaussianOptions&
   options.densify.interval = settings.densify_interval;
   options.densify.gradient_threshold = static_cast<float>(settings.densify_gradient);
   options.densify.prune_opacity = static_cast<float>(settings.prune_opacity);
+  options.densify.prune_contribution = static_cast<float>(settings.prune_contribution);
   options.densify.max_gaussians = static_cast<std::size_t>(settings.max_gaussians);
   options.keyframe_image_cache_bytes = static_cast<std::size_t>(settings.keyframe_image_cache_mb)
                                        << 20;

@@ -54,11 +54,22 @@ void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
   const bool every_row = gradients_.all_rows;
   const std::ptrdiff_t count =
       static_cast<std::ptrdiff_t>(every_row ? model_.size() : gradients_.rows.size());
+  // Contributions are counted for the listed rows only (with every row listed, a row out of view
+  // would count as a view it contributed nothing to), in full-resolution pixels.
+  const bool contributions = gradients_.has_contribution && !every_row;
+  const float pixel_scale =
+      static_cast<float>(camera_.width()) / static_cast<float>(view.camera.width());
+  const float contribution_scale = pixel_scale * pixel_scale;
   const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
 #pragma omp parallel for num_threads(team) schedule(static) if (count > 16384)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
     const std::size_t i =
         every_row ? static_cast<std::size_t>(k) : gradients_.rows[static_cast<std::size_t>(k)];
+    if (contributions) {
+      contribution_max_[i] =
+          std::max(contribution_max_[i], contribution_scale * gradients_.contribution[i]);
+      ++contribution_views_[i];
+    }
     // A Gaussian that composited anywhere has a non-zero opacity gradient.
     if (gradients_.opacity_logit[i] == 0.0f) continue;
     const Eigen::Vector3f p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
@@ -87,15 +98,22 @@ void GaussianMapper::DensifyAndPrune() {
                                                          : -std::numeric_limits<float>::infinity();
   const float max_log_radius = std::log(densify.max_radius);
   const float split_log_radius = std::log(densify.split_radius);
+  const bool prune_faint = densify.prune_contribution > 0.0f;
+  const std::uint32_t faint_views = static_cast<std::uint32_t>(densify.contribution_views);
   const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
-#pragma omp parallel for num_threads(team) schedule(static) if (count > 16384)
+  std::size_t faint_count = 0;
+#pragma omp parallel for num_threads(team) schedule(static) if (count > 16384) \
+    reduction(+ : faint_count)
   for (std::size_t i = 0; i < count; ++i) {
     const bool transparent = model_.opacity_logit[i] < prune_logit;
     const bool oversized = model_.log_radius[i] > max_log_radius;
     const bool unseen = iterations_ - last_visible_[i] > densify.visibility_window;
+    const bool faint = prune_faint && contribution_views_[i] >= faint_views &&
+                       contribution_max_[i] < densify.prune_contribution;
     Decision decision = kKeep;
-    if (transparent || oversized || unseen) {
+    if (transparent || oversized || unseen || faint) {
       decision = kPrune;
+      faint_count += (faint && !transparent && !oversized && !unseen) ? 1 : 0;
     } else if (visible_count_[i] > 0 && gradient_sum_[i] / static_cast<float>(visible_count_[i]) >
                                             densify.gradient_threshold) {
       decision = model_.log_radius[i] <= split_log_radius ? kClone : kSplit;
@@ -156,10 +174,13 @@ void GaussianMapper::DensifyAndPrune() {
   counters_.cloned += clones.size();
   counters_.split += splits.size();
   counters_.pruned += pruned;
+  counters_.pruned_contribution += faint_count;
 
   // Statistics restart after every pass (3DGS resets its accumulators when it densifies).
   std::fill(gradient_sum_.begin(), gradient_sum_.end(), 0.0f);
   std::fill(visible_count_.begin(), visible_count_.end(), 0u);
+  std::fill(contribution_max_.begin(), contribution_max_.end(), 0.0f);
+  std::fill(contribution_views_.begin(), contribution_views_.end(), 0u);
 }
 
 void GaussianMapper::PruneLeastOpaque(std::size_t count) {
@@ -184,6 +205,8 @@ std::size_t GaussianMapper::AppendAll(std::size_t count) {
   gradient_sum_.resize(model_.size(), 0.0f);
   visible_count_.resize(model_.size(), 0u);
   last_visible_.resize(model_.size(), iterations_);
+  contribution_max_.resize(model_.size(), 0.0f);
+  contribution_views_.resize(model_.size(), 0u);
   culler_stale_ = true;
   return first;
 }
@@ -194,6 +217,8 @@ void GaussianMapper::CompactAll(const std::vector<bool>& keep) {
   CompactRows(gradient_sum_, keep);
   CompactRows(visible_count_, keep);
   CompactRows(last_visible_, keep);
+  CompactRows(contribution_max_, keep);
+  CompactRows(contribution_views_, keep);
   culler_stale_ = true;
 }
 

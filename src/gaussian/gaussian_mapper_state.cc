@@ -79,6 +79,8 @@ GaussianTrainingState GaussianMapper::TrainingState() const {
   state.gradient_sum = gradient_sum_;
   state.visible_count = visible_count_;
   state.last_visible = last_visible_;
+  state.contribution_max = contribution_max_;
+  state.contribution_views = contribution_views_;
   std::ostringstream random;
   random << random_;
   state.random_state = random.str();
@@ -86,6 +88,7 @@ GaussianTrainingState GaussianMapper::TrainingState() const {
   state.cloned = counters_.cloned;
   state.split = counters_.split;
   state.pruned = counters_.pruned;
+  state.pruned_contribution = counters_.pruned_contribution;
   state.optimizer_step = optimizer_.step();
   state.moment_step = optimizer_.moment_steps();
   for (std::size_t s = 0; s < state.first_moment.size(); ++s) {
@@ -138,6 +141,11 @@ void GaussianMapper::RestoreModel(const GaussianModel& model, const GaussianTrai
                 "for {} Gaussians",
                 state->gradient_sum.size(), state->visible_count.size(), state->last_visible.size(),
                 n);
+    RGBDS_CHECK((state->contribution_max.empty() && state->contribution_views.empty()) ||
+                    (state->contribution_max.size() == n && state->contribution_views.size() == n),
+                "Gaussian mapper: the restored training state has {} and {} contribution rows "
+                "for {} Gaussians",
+                state->contribution_max.size(), state->contribution_views.size(), n);
     std::istringstream text(state->random_state);
     text >> random;
     RGBDS_CHECK(!text.fail(), "Gaussian mapper: the restored sampler state does not parse");
@@ -165,15 +173,22 @@ void GaussianMapper::RestoreModel(const GaussianModel& model, const GaussianTrai
     gradient_sum_ = state->gradient_sum;
     visible_count_ = state->visible_count;
     last_visible_ = state->last_visible;
+    contribution_max_ = state->contribution_max;
+    contribution_views_ = state->contribution_views;
+    contribution_max_.resize(n, 0.0f);  // older maps: no view counted yet
+    contribution_views_.resize(n, 0u);
     random_ = random;
     counters_.seeded = state->seeded;
     counters_.cloned = state->cloned;
     counters_.split = state->split;
     counters_.pruned = state->pruned;
+    counters_.pruned_contribution = state->pruned_contribution;
   } else {
     gradient_sum_.assign(n, 0.0f);
     visible_count_.assign(n, 0u);
     last_visible_.assign(n, iterations_);
+    contribution_max_.assign(n, 0.0f);
+    contribution_views_.assign(n, 0u);
   }
 }
 

@@ -25,7 +25,8 @@ enum LaneSum : int {
   kSumDepth,  // sum T alpha dL/ddepth
   kSumColour,
   kSumSemantic = kSumColour + 3,
-  kLaneSums = kSumSemantic + 3,
+  kSumWeight = kSumSemantic + 3,  // sum T alpha (the Gaussian's contribution)
+  kLaneSums,
 };
 
 }  // namespace
@@ -164,6 +165,7 @@ void BackwardTile(const FrameView& frame, int tile, int band, const float* final
           sums[kSumSemantic][lane] += w * grad_s0[i];
           sums[kSumSemantic + 1][lane] += w * grad_s1[i];
           sums[kSumSemantic + 2][lane] += w * grad_s2[i];
+          sums[kSumWeight][lane] += w;
           hits += contributes ? 1 : 0;
         }
         touched += hits;
@@ -188,6 +190,7 @@ void BackwardTile(const FrameView& frame, int tile, int band, const float* final
     slot[kSlotLogScale] += -2.0f * (g.a * total[kSumPowerDuDu] + g.b * total[kSumPowerDvDv]);
     slot[kSlotLogOpacity] += total[kSumPower];
     slot[kSlotDepth] += total[kSumDepth];
+    slot[kSlotWeight] += total[kSumWeight];
     for (int c = 0; c < 3; ++c) {
       slot[kSlotColour + c] += total[kSumColour + c];
       slot[kSlotSemantic + c] += total[kSumSemantic + c];

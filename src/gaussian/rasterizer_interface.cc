@@ -36,6 +36,8 @@ void GaussianGradients::ResetFor(const GaussianModel& model) {
   sh_dc.assign(3 * n, 0.0f);
   sh_rest.assign(3 * rest * n, 0.0f);
   semantic.assign(3 * n, 0.0f);
+  contribution.assign(n, 0.0f);
+  has_contribution = false;
   rows.clear();
   all_rows = false;
 }
@@ -43,7 +45,7 @@ void GaussianGradients::ResetFor(const GaussianModel& model) {
 void GaussianGradients::ClearRows() {
   if (all_rows) {
     for (std::vector<float>* array : {&position_x, &position_y, &position_z, &log_radius,
-                                      &opacity_logit, &sh_dc, &sh_rest, &semantic}) {
+                                      &opacity_logit, &sh_dc, &sh_rest, &semantic, &contribution}) {
       std::fill(array->begin(), array->end(), 0.0f);
     }
     all_rows = false;
@@ -63,7 +65,7 @@ void GaussianGradients::ClearRows() {
     while (end < rows.size() && rows[end] == rows[end - 1] + 1) ++end;
     const std::size_t first_row = rows[k], end_row = first_row + (end - k);
     for (std::vector<float>* array :
-         {&position_x, &position_y, &position_z, &log_radius, &opacity_logit}) {
+         {&position_x, &position_y, &position_z, &log_radius, &opacity_logit, &contribution}) {
       clear(*array, 1, first_row, end_row);
     }
     clear(sh_dc, 3, first_row, end_row);
@@ -105,7 +107,8 @@ void CheckGradients(const GaussianModel& model, const GaussianGradients& gradien
   RGBDS_CHECK(gradients.position_x.size() == n && gradients.position_y.size() == n &&
                   gradients.position_z.size() == n && gradients.log_radius.size() == n &&
                   gradients.opacity_logit.size() == n && gradients.sh_dc.size() == 3 * n &&
-                  gradients.sh_rest.size() == 3 * rest * n && gradients.semantic.size() == 3 * n,
+                  gradients.sh_rest.size() == 3 * rest * n && gradients.semantic.size() == 3 * n &&
+                  gradients.contribution.size() == n,
               "Gaussian gradients are not sized for the model of {} Gaussians (call ResetFor)", n);
 }
 

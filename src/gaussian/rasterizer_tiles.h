@@ -117,7 +117,8 @@ enum SlotField : int {
   kSlotDepth,                       // dL/d z through the depth output only
   kSlotColour,                      // dL/d colour, 3 values
   kSlotSemantic = kSlotColour + 3,  // dL/d semantic, 3 values
-  kSlotFields = kSlotSemantic + 3,  // 11 floats
+  kSlotWeight = kSlotSemantic + 3,  // sum of the blend weights T alpha (not a gradient)
+  kSlotFields,                      // 12 floats
 };
 
 // The log-alpha of a Gaussian at a pixel of a tile row: `row_power` = log_opacity + b dv^2 and
@@ -199,7 +200,7 @@ struct OutputGradientPlanes {
 };
 
 // Back-to-front pass over tile `tile`, adding screen-space gradients of each of its Gaussians
-// into slots[slot_base[j] + band][kSlotFields] ([S, 11]).
+// into slots[slot_base[j] + band][kSlotFields] ([S, 12]).
 void BackwardTile(const FrameView& frame, int tile, int band, const float* final_transmittance,
                   const std::uint32_t* last_end, const OutputGradientPlanes& gradients,
                   const std::int32_t* slot_base, float* slots, TileWorkspace* workspace,

@@ -152,6 +152,9 @@ void ExpectSameTrainingState(const GaussianTrainingState& a, const GaussianTrain
   EXPECT_EQ(a.cloned, b.cloned);
   EXPECT_EQ(a.split, b.split);
   EXPECT_EQ(a.pruned, b.pruned);
+  EXPECT_EQ(a.contribution_max, b.contribution_max);
+  EXPECT_EQ(a.contribution_views, b.contribution_views);
+  EXPECT_EQ(a.pruned_contribution, b.pruned_contribution);
 }
 
 TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
@@ -165,7 +168,7 @@ TEST(GaussianMapIo, SavesAndReadsBackEveryParameterExactly) {
   EXPECT_EQ(written.iterations, 25);
 
   const GaussianMapData data = ReadGaussianMap(path);
-  EXPECT_EQ(data.info.format_version, 3u);
+  EXPECT_EQ(data.info.format_version, 4u);
   // The keyframes' exposures were trained (and so are not the identity) and are saved.
   for (const GaussianKeyframeState& keyframe : data.keyframes) {
     EXPECT_FALSE(keyframe.exposure.IsIdentity()) << "keyframe " << keyframe.id;
@@ -330,11 +333,11 @@ TEST(GaussianMapIo, RefusesTruncatedCorruptForeignAndNewerFiles) {
 
   const fs::path newer = folder / "newer.bin";
   std::vector<std::uint8_t> bumped = bytes;
-  bumped[8] = 4;  // the version field, little-endian
+  bumped[8] = 5;  // the version field, little-endian
   WriteBytes(newer, bumped);
   message = ErrorOf([&] { ReadGaussianMap(newer); });
   ExpectContains(message, newer.string());
-  ExpectContains(message, "version 4 is newer than this build reads (up to 3)");
+  ExpectContains(message, "version 5 is newer than this build reads (up to 4)");
 
   message = ErrorOf([&] { ReadGaussianMap(folder / "missing.bin"); });
   ExpectContains(message, "missing.bin");

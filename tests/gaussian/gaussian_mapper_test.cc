@@ -462,6 +462,73 @@ TEST(GaussianMapper, PrunesTransparentGaussians) {
   EXPECT_EQ(mapper.stats().pruned, static_cast<std::size_t>(16 * 12));
 }
 
+// A plane of opaque Gaussians at 2 m with a copy of each at 4 m behind it (the same pixel and
+// screen size as the seed), the copies hidden.
+GaussianMapper& WithHiddenCopies(GaussianMapper& mapper) {
+  mapper.AddKeyframe(0, Pose::Identity(), PlaneImages(2.0f));
+  GaussianModel model = mapper.model();
+  const std::size_t front = model.size();
+  const float opaque = std::log(0.995f / 0.005f);
+  model.Append(front);
+  for (std::size_t i = 0; i < front; ++i) {
+    const std::size_t j = front + i;
+    model.position_x[j] = 2.0f * model.position_x[i];
+    model.position_y[j] = 2.0f * model.position_y[i];
+    model.position_z[j] = 2.0f * model.position_z[i];
+    model.log_radius[j] = model.log_radius[i] + std::log(2.0f);
+    model.opacity_logit[j] = opaque;
+    for (int c = 0; c < 3; ++c) {
+      model.sh_dc[3 * j + c] = model.sh_dc[3 * i + c];
+      model.semantic[3 * j + c] = model.semantic[3 * i + c];
+    }
+    model.anchor_keyframe[j] = model.anchor_keyframe[i];
+  }
+  // The plane made opaque: larger and more opaque seeds, so that they overlap.
+  for (std::size_t i = 0; i < front; ++i) {
+    model.opacity_logit[i] = opaque;
+    model.log_radius[i] += std::log(1.5f);
+  }
+  mapper.RestoreModel(model, nullptr);
+  return mapper;
+}
+
+TEST(GaussianMapper, PrunesGaussiansThatStoppedContributing) {
+  GaussianMapperOptions options = TestOptions();
+  options.densify.interval = 5;
+  options.densify.gradient_threshold = 1e9f;  // no clone or split: pruning alone
+  // The hidden copies make 0.06 to 0.9 pixels of the view (most at the image border, where the
+  // plane is thinner), the plane's seeds 8 to 57: a threshold of 2 pixels is between, with a
+  // margin of 2x and 4x.
+  options.densify.prune_contribution = 2.0f;
+  options.pyramid_levels = 1;  // full resolution only
+  GaussianMapper mapper(kCamera, options);
+  WithHiddenCopies(mapper);
+  const std::size_t seeds = 16 * 12;
+  ASSERT_EQ(mapper.model().size(), 2 * seeds);
+  mapper.Train(4);
+  EXPECT_EQ(mapper.stats().pruned, 0u);  // before the first pass
+  mapper.Train(1);
+  const GaussianMapperStats stats = mapper.stats();
+  // Every hidden copy, and none of the plane, which the view is made of.
+  EXPECT_EQ(stats.pruned_contribution, seeds);
+  EXPECT_EQ(stats.pruned, seeds);
+  ASSERT_EQ(mapper.model().size(), seeds);
+  for (float z : mapper.model().position_z) EXPECT_LT(z, 3.0f);
+
+  // Off (the default), or with fewer views than required since the last pass, none go.
+  options.densify.prune_contribution = 0.0f;
+  GaussianMapper off(kCamera, options);
+  WithHiddenCopies(off);
+  off.Train(5);
+  EXPECT_EQ(off.stats().pruned, 0u);
+  options.densify.prune_contribution = 2.0f;
+  options.densify.contribution_views = 6;
+  GaussianMapper few_views(kCamera, options);
+  WithHiddenCopies(few_views);
+  few_views.Train(5);
+  EXPECT_EQ(few_views.stats().pruned, 0u);
+}
+
 TEST(GaussianMapper, DensifiesUnderTheBudget) {
   GaussianMapperOptions options = TestOptions();
   options.densify.interval = 5;

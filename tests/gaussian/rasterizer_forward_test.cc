@@ -268,6 +268,40 @@ TEST(RasterizerOptions, CheckRejectsBadValues) {
   EXPECT_THROW(options.Check(), Error);
 }
 
+TEST(RasterizerBackward, ReportsEachGaussiansContributionInPixels) {
+  // Contributions (the blend weights T alpha summed over the pixels) against the reference's, on
+  // scenes with occlusion and the transmittance stop; they sum to the alpha image.
+  SceneSpec spec;
+  spec.gaussians = 150;
+  spec.max_logit = 5.0;  // opaque ones, so that some are hidden behind others
+  for (std::uint32_t seed : {11u, 12u, 13u}) {
+    TestScene scene = MakeScene(spec, seed);
+    auto rasterizer = MakeCpuRasterizer(scene.options);
+    RenderOutput output;
+    rasterizer->Forward(scene.model, scene.view, &output);
+    GaussianGradients gradients;
+    gradients.ResetFor(scene.model);
+    EXPECT_FALSE(gradients.has_contribution);
+    rasterizer->Backward(scene.model, scene.view, output, {}, &gradients);
+    ASSERT_TRUE(gradients.has_contribution);
+    const ReferenceImages expected =
+        RenderReference(ReferenceScene::FromModel(scene.model), scene.reference_view);
+    double sum = 0.0, alpha = 0.0;
+    int hidden = 0, drawn = 0;
+    for (std::size_t i = 0; i < scene.model.size(); ++i) {
+      EXPECT_NEAR(gradients.contribution[i], expected.weight[i], 1e-4 + 1e-5 * expected.weight[i])
+          << "Gaussian " << i << ", seed " << seed;
+      sum += gradients.contribution[i];
+      hidden += expected.weight[i] < 0.01;
+      drawn += expected.weight[i] > 1.0;
+    }
+    for (float a : output.alpha.data) alpha += a;
+    EXPECT_NEAR(sum, alpha, 1e-3 * alpha);
+    EXPECT_GT(hidden, 0) << "no faint Gaussian: the test would not cover them";
+    EXPECT_GT(drawn, 10);
+  }
+}
+
 TEST(RasterizerBackward, RequiresMatchingForward) {
   SceneSpec spec;
   TestScene scene = MakeScene(spec, 2);

@@ -29,6 +29,7 @@ void ShBasis(double x, double y, double z, double basis[16]) {
 }
 
 struct Projected {
+  std::size_t index;  // row in the scene
   double u, v, sigma_x, sigma_y, z, opacity;
   double colour[3];
   double semantic[3];
@@ -63,6 +64,7 @@ ReferenceImages RenderReference(const ReferenceScene& scene, const ReferenceView
     const Eigen::Vector3d p = view.T_cam_world * mu;
     if (!(p.z() > view.near && p.z() < view.far)) continue;
     Projected g;
+    g.index = i;
     g.z = p.z();
     g.u = view.fx * p.x() / p.z() + view.cx;
     g.v = view.fy * p.y() / p.z() + view.cy;
@@ -94,6 +96,7 @@ ReferenceImages RenderReference(const ReferenceScene& scene, const ReferenceView
   images.alpha.assign(plane, 0.0);
   images.semantic.assign(3 * plane, 0.0);
   images.contributors.assign(plane, 0);
+  images.weight.assign(scene.size(), 0.0);
   ReferenceMargins m;
   for (int py = 0; py < view.height; ++py) {
     for (int px = 0; px < view.width; ++px) {
@@ -122,6 +125,7 @@ ReferenceImages RenderReference(const ReferenceScene& scene, const ReferenceView
           sem[c] += w * g.semantic[c];
         }
         depth += w * g.z;
+        images.weight[g.index] += w;
         t = t_next;
         ++count;
       }

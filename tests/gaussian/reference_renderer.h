@@ -35,6 +35,7 @@ struct ReferenceView {
 struct ReferenceImages {
   std::vector<double> rgb, depth, alpha, semantic;
   std::vector<int> contributors;
+  std::vector<double> weight;  // per Gaussian: its blend weights T alpha summed over the pixels
 };
 
 // Distances of the scene from the rules' discontinuities, over every (Gaussian, pixel) pair that

@@ -124,6 +124,10 @@ struct GaussianOptions {
   double densify_gradient = 0.002;
   // Gaussian.pruneOpacity: Gaussians less opaque than this are pruned.
   double prune_opacity = 0.005;
+  // Gaussian.pruneContribution: a Gaussian on screen in 3 or more training views since the last
+  // densify pass that never made more than this many pixels' worth of one of them (its blend
+  // weights summed) is pruned: hidden or too faint to matter (0 = off).
+  double prune_contribution = 0.0;
   // Gaussian.positionLr / positionLrFinal / positionLrSteps: the position step size (metres per
   // step), decayed log-linearly from the first to the second over that many optimiser steps and
   // held there (3DGS's schedule: 1.6e-4 to 1.6e-6 over 30000 steps).

@@ -26,7 +26,7 @@ namespace rgbds {
 // saved map needs the model only (ReadGaussianMapModel).
 //
 // gaussians.bin: the binary container of rgbds/core/binary_file.h with magic "RGBDSGSM",
-// version 2, payload (little-endian; "[T]" is a uint64 count and as many T):
+// version 4, payload (little-endian; "[T]" is a uint64 count and as many T):
 //   camera: width, height (i32); fx fy cx cy k1 k2 p1 p2 k3 (f64)
 //   model: SH degree (i32), [position_x f32], [position_y], [position_z], [log_radius],
 //     [opacity_logit], [sh_dc] (N x 3), [sh_rest] (N x 3 x (K - 1)), [semantic] (N x 3),
@@ -37,7 +37,8 @@ namespace rgbds {
 //     [last_visible i64], sampler state (u64 length and text), seeded, cloned, split, pruned
 //     (u64), optimiser step (i64), 8 x ([first moment f32], [second moment f32]) in
 //     GaussianTrainingState's slot order, [moment step i64] (version 2 on; version 1 files,
-//     whose optimiser stepped every row, read as all current)
+//     whose optimiser stepped every row, read as all current), [contribution_max f32],
+//     [contribution_views u32], pruned by contribution (u64) (version 4 on)
 
 inline constexpr const char* kGaussianMapFile = "gaussians.bin";
 

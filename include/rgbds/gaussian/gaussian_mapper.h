@@ -93,6 +93,13 @@ struct DensifyOptions {
   float prune_opacity = 0.005f;
   float max_radius = 0.5f;       // metres
   int visibility_window = 1000;  // iterations
+  // Contribution pruning: a Gaussian that was in view (on screen) in at least contribution_views
+  // training views since the last pass, and whose largest contribution to one of them (the sum
+  // of its blend weights T alpha over the view's pixels, in full-resolution pixels) stayed below
+  // prune_contribution, is removed: it is hidden behind others or too faint to matter. 0 = off.
+  // Needs a back-end that reports contributions (the CPU's); elsewhere it never fires.
+  float prune_contribution = 0.0f;
+  int contribution_views = 3;
   // Stop densifying when the model holds this many Gaussians; beyond it (after seeding) the
   // least opaque are pruned down to it.
   std::size_t max_gaussians = 2'000'000;
@@ -140,6 +147,7 @@ struct GaussianMapperStats {
   std::size_t cloned = 0;
   std::size_t split = 0;
   std::size_t pruned = 0;
+  std::size_t pruned_contribution = 0;     // of `pruned`, by the contribution rule
   TrainingLossTerms last_loss;             // of the last Step()
   int last_level = 0;                      // pyramid level of the last Step()
   double training_seconds = 0.0;           // wall time inside Step(), seeding and densification
@@ -170,11 +178,17 @@ struct GaussianTrainingState {
   std::vector<float> gradient_sum;
   std::vector<std::uint32_t> visible_count;
   std::vector<long long> last_visible;
+  // The contribution statistics since the last pass (DensifyOptions::prune_contribution): the
+  // largest per-view contribution and the views counted. Empty in maps saved before them (read
+  // as no view counted).
+  std::vector<float> contribution_max;
+  std::vector<std::uint32_t> contribution_views;
   std::string random_state;  // the keyframe and split sampler (std::mt19937_64's operator<<)
   std::size_t seeded = 0;    // the totals of GaussianMapperStats
   std::size_t cloned = 0;
   std::size_t split = 0;
   std::size_t pruned = 0;
+  std::size_t pruned_contribution = 0;
   // The optimiser: completed steps and the moments of its arrays in AdamOptimizer's slot order
   // (position x, y, z, log_radius, opacity_logit, sh_dc, sh_rest, semantic). Saved with the map;
   // RestoreModel does not install them yet (see there).
@@ -378,6 +392,9 @@ class GaussianMapper {
   mutable std::vector<float> gradient_sum_;  // sum of view-space gradient norms while visible
   mutable std::vector<std::uint32_t> visible_count_;
   mutable std::vector<long long> last_visible_;  // iteration it was last visible (creation counts)
+  // Largest per-view contribution and views on screen since the last pass (CPU only).
+  mutable std::vector<float> contribution_max_;
+  mutable std::vector<std::uint32_t> contribution_views_;
 
   // The culler over model_'s rows (CPU only); stale after rows were added, removed or moved at
   // large, rebuilt before its next use.

@@ -52,6 +52,12 @@ struct GaussianGradients {
   std::vector<float> sh_dc;
   std::vector<float> sh_rest;
   std::vector<float> semantic;
+  // Per Gaussian, the sum over pixels of its blend weight T alpha in the views of the Backward()
+  // calls since the last reset: how much of the images it made (in pixels; 1 = one pixel's
+  // whole colour). Written where has_contribution is true (the CPU back-end); sized like
+  // opacity_logit.
+  std::vector<float> contribution;
+  bool has_contribution = false;
   // The rows that Backward() calls since the last reset may have made non-zero, ascending and
   // unique: the Gaussians in view. A back-end that does not track them sets all_rows instead.
   // Sparse consumers (AdamOptimizer::StepRows, the mapper's statistics) read only these rows.

@@ -38,10 +38,18 @@ curve=$build_dir/bench/rgbds_mapping_curve
 [ -s "$config" ] || { echo "ablation.sh: settings file $config is missing" >&2; exit 1; }
 mkdir -p "$out"
 
-# Settings $1 = the base settings with key $2 set to $3 (every earlier value of it removed).
+# Settings $1 = the base settings with keys $2 (comma-separated) set to the values $3 (as many,
+# comma-separated), every earlier value of them removed.
 with_key() {
-  grep -v "^$2:" "$config" >"$1"
-  echo "$2: $3" >>"$1"
+  local keys values k
+  IFS=',' read -r -a keys <<<"$2"
+  IFS=',' read -r -a values <<<"$3"
+  cp "$config" "$1"
+  for k in "${!keys[@]}"; do
+    grep -v "^${keys[$k]}:" "$1" >"$1.tmp" || true
+    echo "${keys[$k]}: ${values[$k]}" >>"$1.tmp"
+    mv "$1.tmp" "$1"
+  done
 }
 
 # name | description | key | value | extra flags of rgbds_mapping_curve
@@ -54,15 +62,22 @@ rows=(
   "sh_degree_1|Gaussian.shDegree 1|Gaussian.shDegree|1|"
   "no_pyramid|pyramid off (every iteration at full resolution)|||--no-pyramid"
   "seed_stride_2_plain|plain stride-2 seeding (no detail, flat or colour-error seeds)|Gaussian.seedDetailStride|0|"
-  "position_lr_x4|Gaussian.positionLr 6.4e-4 (x4)|Gaussian.positionLr|6.4e-4|"
-  "position_lr_x0.25|Gaussian.positionLr 4e-5 (x1/4)|Gaussian.positionLr|4e-5|"
-  "colour_lr_x2|Gaussian.colourLr 5e-3 (x2)|Gaussian.colourLr|5e-3|"
-  "colour_lr_x4|Gaussian.colourLr 1e-2 (x4)|Gaussian.colourLr|1e-2|"
-  "opacity_lr_x0.5|Gaussian.opacityLr 2.5e-2 (x1/2)|Gaussian.opacityLr|2.5e-2|"
-  "opacity_lr_x2|Gaussian.opacityLr 0.1 (x2)|Gaussian.opacityLr|0.1|"
-  "radius_lr_x2|Gaussian.radiusLr 1e-2 (x2)|Gaussian.radiusLr|1e-2|"
-  "radius_lr_x0.5|Gaussian.radiusLr 2.5e-3 (x1/2)|Gaussian.radiusLr|2.5e-3|"
-  "semantic_lr_x4|Gaussian.semanticLr 1e-2 (x4)|Gaussian.semanticLr|1e-2|"
+  "lr_3dgs|3DGS's rates: radiusLr 5e-3, colourLr 2.5e-3 (the defaults before)|Gaussian.radiusLr,Gaussian.colourLr|5e-3,2.5e-3|"
+  "lr_3dgs_position_x4|3DGS's rates, positionLr 6.4e-4 (x4)|Gaussian.radiusLr,Gaussian.colourLr,Gaussian.positionLr|5e-3,2.5e-3,6.4e-4|"
+  "lr_3dgs_position_x0.25|3DGS's rates, positionLr 4e-5 (x1/4)|Gaussian.radiusLr,Gaussian.colourLr,Gaussian.positionLr|5e-3,2.5e-3,4e-5|"
+  "lr_3dgs_colour_x2|3DGS's rates, colourLr 5e-3 (x2)|Gaussian.radiusLr,Gaussian.colourLr|5e-3,5e-3|"
+  "lr_3dgs_colour_x4|3DGS's rates, colourLr 1e-2 (x4)|Gaussian.radiusLr,Gaussian.colourLr|5e-3,1e-2|"
+  "lr_3dgs_opacity_x0.5|3DGS's rates, opacityLr 2.5e-2 (x1/2)|Gaussian.radiusLr,Gaussian.colourLr,Gaussian.opacityLr|5e-3,2.5e-3,2.5e-2|"
+  "lr_3dgs_opacity_x2|3DGS's rates, opacityLr 0.1 (x2)|Gaussian.radiusLr,Gaussian.colourLr,Gaussian.opacityLr|5e-3,2.5e-3,0.1|"
+  "lr_3dgs_radius_x0.5|3DGS's rates, radiusLr 2.5e-3 (x1/2)|Gaussian.radiusLr,Gaussian.colourLr|2.5e-3,2.5e-3|"
+  "lr_3dgs_radius_x2|3DGS's rates, radiusLr 1e-2 (x2)|Gaussian.radiusLr,Gaussian.colourLr|1e-2,2.5e-3|"
+  "lr_3dgs_radius_x4|3DGS's rates, radiusLr 2e-2 (x4)|Gaussian.radiusLr,Gaussian.colourLr|2e-2,2.5e-3|"
+  "lr_3dgs_radius_x8|3DGS's rates, radiusLr 4e-2 (x8)|Gaussian.radiusLr,Gaussian.colourLr|4e-2,2.5e-3|"
+  "lr_3dgs_semantic_x4|3DGS's rates, semanticLr 1e-2 (x4)|Gaussian.radiusLr,Gaussian.colourLr,Gaussian.semanticLr|5e-3,2.5e-3,1e-2|"
+  "position_lr_x2|positionLr 3.2e-4 (x2)|Gaussian.positionLr|3.2e-4|"
+  "prune_contribution_0.5|Gaussian.pruneContribution 0.5|Gaussian.pruneContribution|0.5|"
+  "prune_contribution_2|Gaussian.pruneContribution 2|Gaussian.pruneContribution|2|"
+  "prune_contribution_8|Gaussian.pruneContribution 8|Gaussian.pruneContribution|8|"
 )
 {
   echo "| row | PSNR dB | SSIM | depth L1 cm | mIoU | iterations | Gaussians | mapping s |"

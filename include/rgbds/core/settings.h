@@ -136,9 +136,13 @@ struct GaussianOptions {
   int position_lr_steps = 30000;
   // Gaussian.radiusLr, opacityLr, colourLr, shRestLr, semanticLr: Adam rates of the log radius,
   // the opacity logit, the colour's SH DC term, its higher SH terms and the semantic colour.
-  double radius_lr = 5e-3;
+  // 3DGS's rates, except the radius and colour ones at 4x (3DGS: 5e-3 and 2.5e-3): a SLAM map
+  // gets a few hundred steps per Gaussian, not 30000, and these two gained most per step in
+  // the ablation (README: +0.9 dB on the synthetic sequence, +1.5 dB on TUM fr1/rpy at equal
+  // iterations; tools/ablation.sh).
+  double radius_lr = 2e-2;
   double opacity_lr = 5e-2;
-  double colour_lr = 2.5e-3;
+  double colour_lr = 1e-2;
   double sh_rest_lr = 1.25e-4;
   double semantic_lr = 2.5e-3;
   // Gaussian.exposure: per-keyframe exposure compensation of the rendered colour: off, global

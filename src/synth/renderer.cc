@@ -367,7 +367,9 @@ Eigen::Array3f SceneRenderer::Shade(const SurfaceHit& hit) const {
       lighting += static_cast<float>(light.intensity * cosine / (1.0 + distance_squared * falloff));
     }
   }
-  return Albedo(*hit.material, hit.surface) * lighting;
+  const Eigen::Array3f albedo = scene_.smooth_textures ? SmoothAlbedo(*hit.material, hit.surface)
+                                                       : Albedo(*hit.material, hit.surface);
+  return albedo * lighting;
 }
 
 void SceneRenderer::Render(const Pose& T_world_cam, int threads, RenderedFrame* frame) {

@@ -101,6 +101,9 @@ struct Scene {
   std::vector<PointLight> lights;
   float ambient = 0.3f;
   float light_falloff_distance = 3.0f;  // intensity halves at this distance from a light
+  // Every surface's albedo is smooth fractal noise around its base colour instead of its
+  // sharp-edged pattern (SmoothAlbedo): no corner anywhere but the geometry's.
+  bool smooth_textures = false;
 };
 
 // The room with its furniture. The room, the lights and the set of classes are fixed; `seed`

@@ -120,8 +120,10 @@ std::string SettingsYamlText(const SyntheticOptions& options, const PinholeCamer
   const int features = std::clamp(static_cast<int>(std::lround(1000.0 * scale)), 200, 4000);
   std::string text;
   text += "%YAML:1.0\n";
-  text += fmt::format("{}: synthetic RGB-D + semantic room, seed {}, {} frames, noise {}.\n",
-                      kSettingsMarker, options.seed, options.frames, options.noise ? "on" : "off");
+  text += fmt::format(
+      "{}: synthetic RGB-D + semantic room, seed {}, {} frames, noise {}, {} textures.\n",
+      kSettingsMarker, options.seed, options.frames, options.noise ? "on" : "off",
+      options.textures);
   text +=
       "# Layout: rgb/rgb_N.png, depth/depth_N.png (millimetres), "
       "semantic_class/semantic_class_N.png, traj_w_c.txt (camera-to-world).\n";

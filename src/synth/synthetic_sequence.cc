@@ -31,6 +31,17 @@ void SyntheticOptions::Check() const {
   // ORB-SLAM3 stores Camera.fps as an integer: below 1 it would read 0.
   RGBDS_CHECK(std::isfinite(fps) && fps >= 1.0, "--fps {}: expected a frame rate of at least 1",
               fps);
+  RGBDS_CHECK(std::isfinite(fx) && fx >= 0.0 && std::isfinite(fy) && fy >= 0.0,
+              "--fx {} / --fy {}: expected a positive focal length in pixels (0 = width / 2)", fx,
+              fy);
+  RGBDS_CHECK(std::isfinite(cx) && cx >= 0.0 && cx < width,
+              "--cx {}: expected a principal point inside the {}-pixel-wide image (0 = centre)", cx,
+              width);
+  RGBDS_CHECK(std::isfinite(cy) && cy >= 0.0 && cy < height,
+              "--cy {}: expected a principal point inside the {}-pixel-high image (0 = centre)", cy,
+              height);
+  RGBDS_CHECK(textures == "blocky" || textures == "smooth",
+              "--textures '{}': expected blocky or smooth", textures);
   RGBDS_CHECK(threads >= 0, "--threads {}: expected 0 (all cores) or a positive thread count",
               threads);
 }
@@ -38,8 +49,11 @@ void SyntheticOptions::Check() const {
 PinholeCamera SyntheticCamera(const SyntheticOptions& options) {
   options.Check();
   const double focal = 0.5 * options.width;  // 90-degree horizontal field of view
-  return PinholeCamera(options.width, options.height, focal, focal, 0.5 * (options.width - 1),
-                       0.5 * (options.height - 1));
+  auto or_default = [](double value, double fallback) { return value > 0.0 ? value : fallback; };
+  return PinholeCamera(options.width, options.height, or_default(options.fx, focal),
+                       or_default(options.fy, or_default(options.fx, focal)),
+                       or_default(options.cx, 0.5 * (options.width - 1)),
+                       or_default(options.cy, 0.5 * (options.height - 1)));
 }
 
 std::vector<Pose> SyntheticTrajectory(const SyntheticOptions& options) {
@@ -78,7 +92,8 @@ SyntheticStats GenerateSyntheticSequence(const std::filesystem::path& out_dir,
   // settings.yaml first: it marks the folder as ours, should the run be interrupted.
   synth::WriteTextFile(out_dir / "settings.yaml", synth::SettingsYamlText(options, camera));
 
-  const synth::Scene scene = synth::BuildScene(options.seed);
+  synth::Scene scene = synth::BuildScene(options.seed);
+  scene.smooth_textures = options.textures == "smooth";
   synth::SceneRenderer renderer(scene, camera);
   synth::RenderedFrame frame;
   spdlog::info("synth: rendering {} frames of {}x{} (seed {}, noise {}) into {}", options.frames,

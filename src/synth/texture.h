@@ -24,6 +24,10 @@ struct SurfacePoint {
 // features at many scales.
 Eigen::Array3f Albedo(const Material& material, const SurfacePoint& surface);
 
+// The smooth style: the material's base colour modulated by 3D fractal noise of the surface
+// point (features ~5-50 cm across, no sharp edge), per channel slightly differently.
+Eigen::Array3f SmoothAlbedo(const Material& material, const SurfacePoint& surface);
+
 // Smooth value noise in [0, 1) on a unit lattice, and its fractal sum over `octaves` octaves.
 float ValueNoise2(float x, float y, std::uint32_t seed);
 float ValueNoise3(float x, float y, float z, std::uint32_t seed);

@@ -3,6 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdlib>
+
+#include <opencv2/core.hpp>
+
 #include "camera_path.h"
 #include "rgbds/synth/synthetic_sequence.h"
 #include "scene.h"
@@ -82,6 +87,48 @@ TEST(SynthRenderer, TileCullingMissesNothing) {
 }
 
 // Depth is the z coordinate in the camera frame of the surface hit by the pixel-centre ray.
+// Largest absolute difference of horizontally adjacent grey values, over the image.
+int LargestStep(const cv::Mat& rgb) {
+  int largest = 0;
+  for (int v = 0; v < rgb.rows; ++v) {
+    for (int u = 1; u < rgb.cols; ++u) {
+      const cv::Vec3b a = rgb.at<cv::Vec3b>(v, u - 1), b = rgb.at<cv::Vec3b>(v, u);
+      largest = std::max(largest, std::abs((a[0] + a[1] + a[2]) - (b[0] + b[1] + b[2])) / 3);
+    }
+  }
+  return largest;
+}
+
+TEST(SynthRenderer, SmoothTexturesHaveNoSharpEdgeOnAFlatWall) {
+  // The bare room's +x wall seen straight on from 0.7 m: with the blocky style its patterns give
+  // steps of a third of the grey range between neighbouring pixels, with the smooth one they
+  // differ by a few levels; depth and classes do not change.
+  SyntheticOptions options;
+  options.width = 320;  // ~1.5 cm of wall per pixel: the finest noise octave (~3 cm) is resolved
+  options.height = 240;
+  const PinholeCamera camera = SyntheticCamera(options);
+  Eigen::Matrix3d R_world_cam;
+  R_world_cam.col(0) = -Eigen::Vector3d::UnitY();
+  R_world_cam.col(1) = -Eigen::Vector3d::UnitZ();
+  R_world_cam.col(2) = Eigen::Vector3d::UnitX();
+  const Pose T_world_cam = MakePose(R_world_cam, Eigen::Vector3d(1.8, 0.0, 1.3));
+  RenderedFrame blocky, smooth;
+  Scene scene = BuildScene(1);
+  scene.objects.clear();
+  SceneRenderer(scene, camera).Render(T_world_cam, 1, &blocky);
+  scene.smooth_textures = true;
+  SceneRenderer(scene, camera).Render(T_world_cam, 1, &smooth);
+  const cv::Rect wall(40, 40, 240, 100);
+  // Measured: 89 and 8 grey levels; the bounds leave 2x either way.
+  EXPECT_GT(LargestStep(blocky.rgb(wall)), 40);
+  EXPECT_LT(LargestStep(smooth.rgb(wall)), 16);
+  cv::Scalar mean, deviation;
+  cv::meanStdDev(smooth.rgb(wall), mean, deviation);
+  EXPECT_GT(deviation[1], 8.0) << "the smooth wall must still have texture to track";
+  EXPECT_EQ(cv::norm(blocky.depth, smooth.depth, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(blocky.class_ids, smooth.class_ids, cv::NORM_INF), 0.0);
+}
+
 TEST(SynthRenderer, DepthIsAlongTheOpticalAxisToTheAnalyticSurface) {
   SyntheticOptions options;
   options.width = 64;

@@ -126,6 +126,15 @@ TEST(SynthOptions, RejectsBadValuesWithTheOptionInTheMessage) {
   options = {};
   options.threads = -1;
   expect_error(options, "--threads -1");
+  options = {};
+  options.fx = -400.0;
+  expect_error(options, "--fx -400 / --fy 0: expected a positive focal length");
+  options = {};
+  options.cx = 700.0;
+  expect_error(options, "--cx 700: expected a principal point inside the 640-pixel-wide image");
+  options = {};
+  options.textures = "glossy";
+  expect_error(options, "--textures 'glossy': expected blocky or smooth");
   EXPECT_NO_THROW(SyntheticOptions().Check());
 }
 
@@ -136,6 +145,23 @@ TEST(SynthOptions, GenerateChecksOptionsBeforeTouchingTheDisk) {
   options.frames = -1;
   EXPECT_THROW(GenerateSyntheticSequence(out, options), Error);
   EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(SynthCamera, TakesTheGivenIntrinsicsAndDefaultsTheRest) {
+  SyntheticOptions options;
+  options.fx = 420.0;  // fy follows fx, the principal point stays at the centre
+  PinholeCamera camera = SyntheticCamera(options);
+  EXPECT_DOUBLE_EQ(camera.fx(), 420.0);
+  EXPECT_DOUBLE_EQ(camera.fy(), 420.0);
+  EXPECT_DOUBLE_EQ(camera.cx(), 319.5);
+  EXPECT_DOUBLE_EQ(camera.cy(), 239.5);
+  options.fy = 410.0;
+  options.cx = 300.0;
+  options.cy = 250.0;
+  camera = SyntheticCamera(options);
+  EXPECT_DOUBLE_EQ(camera.fy(), 410.0);
+  EXPECT_DOUBLE_EQ(camera.cx(), 300.0);
+  EXPECT_DOUBLE_EQ(camera.cy(), 250.0);
 }
 
 TEST(SynthCamera, FollowsTheSemanticNerfConvention) {

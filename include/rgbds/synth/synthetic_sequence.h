@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "rgbds/core/camera.h"
@@ -19,6 +20,13 @@ struct SyntheticOptions {
   int frames = 300;
   int width = 640;  // image size; intrinsics follow the Semantic-NeRF 90-degree convention
   int height = 480;
+  // Intrinsics in pixels; 0 = the convention (fx = fy = width / 2, the principal point at the
+  // image centre), so that scenes with other lenses can be rendered (issue 24: a tracker tuned on
+  // one focal length only).
+  double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
+  // Texture style: "blocky" (the default: sharp-edged patterns over noise, corners at many
+  // scales) or "smooth" (fractal noise only, under the same point lights).
+  std::string textures = "blocky";
   std::uint64_t seed = 1;  // scene texture / object placement / noise seed
   bool noise = false;      // Kinect-like depth noise, missing-depth holes, image noise
   double fps = 30.0;       // written to the settings file (timestamps = index / fps)
@@ -46,7 +54,8 @@ SyntheticStats GenerateSyntheticSequence(const std::filesystem::path& out_dir,
                                          const SyntheticOptions& options,
                                          const std::function<void(int, int)>& progress = {});
 
-// The camera of the sequence: fx = fy = width / 2, cx = (width - 1) / 2, cy = (height - 1) / 2.
+// The camera of the sequence: the options' intrinsics, each 0 one by the convention fx = fy =
+// width / 2, cx = (width - 1) / 2, cy = (height - 1) / 2.
 PinholeCamera SyntheticCamera(const SyntheticOptions& options);
 
 // T_world_cam of every frame (OpenCV camera axes, world z up); frame i lies at phase i / frames

@@ -30,3 +30,11 @@ add_test(NAME broken_inputs
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/broken_inputs_test.sh $<TARGET_FILE:rgbds_slam>
                  ${CMAKE_CURRENT_BINARY_DIR}/broken_inputs_work)
 set_tests_properties(broken_inputs PROPERTIES LABELS corpus TIMEOUT 600)
+
+# Tracking accuracy on real data: `track --sequential` on ../shared/data/tum_fr1_rpy_250, the ATE
+# bounded a little above what it reaches (issue 24). Skipped (exit 77) where the data is absent.
+add_test(NAME tum_fr1_rpy_tracking
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/real_data_test.sh $<TARGET_FILE:rgbds_slam>
+                 ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/real_data_work)
+set_tests_properties(tum_fr1_rpy_tracking PROPERTIES LABELS real-data SKIP_RETURN_CODE 77
+                     TIMEOUT 300)

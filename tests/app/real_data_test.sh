@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Tracking accuracy on real data (issue 24, item 4): `track --sequential` (deterministic) on the
+# 250-frame TUM fr1/rpy excerpt in ../shared/data, with the committed config. Fails when a frame
+# is lost or the ATE RMSE rises above the bound; skipped (exit 77) when the data is absent.
+#
+#   real_data_test.sh RGBDS_SLAM SOURCE_DIR WORK_DIR
+#
+# The bound: 2.46 cm measured 2026-12-24 at 1a8a178 (ORB-SLAM3 v1.0 RGB-D: 2.62 cm on the
+# same frames), plus ~12 % for floating-point differences between machines. Lower it when
+# tracking improves; never raise it to let a change pass.
+set -euo pipefail
+slam=$1
+source_dir=$2
+work=$3
+data=$source_dir/../shared/data/tum_fr1_rpy_250
+bound_cm=2.75
+fail() { echo "real_data_test: FAIL: $*" >&2; exit 1; }
+if [ ! -d "$data" ]; then
+  echo "real_data_test: $data is absent; skipped (it needs the shared test data beside the clone)"
+  exit 77
+fi
+rm -rf "$work"
+mkdir -p "$work"
+"$slam" track --config "$source_dir/config/tum/fr1.yaml" --dataset "$data" --out "$work/run" \
+  --sequential >"$work/track.log" 2>&1 || { tail -5 "$work/track.log" >&2; fail "track exited non-zero"; }
+summary=$(grep -E '^track: [0-9]+ frames, ' "$work/track.log" || true)
+[ -n "$summary" ] || fail "no 'track:' summary line in $work/track.log"
+echo "$summary"
+grep -q ', 250 tracked, 0 not tracked' <<<"$summary" || fail "not every frame was tracked: $summary"
+metrics=$work/run/metrics.json
+[ -s "$metrics" ] || fail "$metrics is missing"
+rmse=$(grep -A8 '"ate_cm"' "$metrics" | grep '"rmse"' | sed 's/.*"rmse": *\([^,}]*\).*/\1/' | head -1)
+[[ "$rmse" =~ ^[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?$ ]] || fail "ate_cm.rmse in $metrics is '$rmse', not a number"
+echo "real_data_test: ATE RMSE $rmse cm (bound $bound_cm cm)"
+awk -v value="$rmse" -v bound="$bound_cm" 'BEGIN { exit !(value <= bound) }' ||
+  fail "ATE RMSE $rmse cm is above the bound of $bound_cm cm"
+echo "real_data_test: PASS"

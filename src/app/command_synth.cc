@@ -21,7 +21,7 @@ Action RegisterSynthCommand(CLI::App& app) {
   command->add_option("--fy", options->fy, "Focal length in pixels (default: --fx or width / 2)");
   command->add_option("--cx", options->cx, "Principal point (default: the image centre)");
   command->add_option("--cy", options->cy, "Principal point (default: the image centre)");
-  command->add_option("--textures", options->textures, "Texture style: blocky or smooth")
+  command->add_option("--textures", options->textures, "Texture style: blocky, smooth or soft")
       ->capture_default_str();
   command->add_option("--seed", options->seed, "Scene and noise seed")->capture_default_str();
   command->add_option("--fps", options->fps, "Frame rate (timestamps = index / fps)")

@@ -367,8 +367,9 @@ Eigen::Array3f SceneRenderer::Shade(const SurfaceHit& hit) const {
       lighting += static_cast<float>(light.intensity * cosine / (1.0 + distance_squared * falloff));
     }
   }
-  const Eigen::Array3f albedo = scene_.smooth_textures ? SmoothAlbedo(*hit.material, hit.surface)
-                                                       : Albedo(*hit.material, hit.surface);
+  const Eigen::Array3f albedo = scene_.smooth_textures
+                                    ? SmoothAlbedo(*hit.material, hit.surface, scene_.soft_textures)
+                                    : Albedo(*hit.material, hit.surface);
   return albedo * lighting;
 }
 

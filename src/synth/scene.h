@@ -102,8 +102,10 @@ struct Scene {
   float ambient = 0.3f;
   float light_falloff_distance = 3.0f;  // intensity halves at this distance from a light
   // Every surface's albedo is smooth fractal noise around its base colour instead of its
-  // sharp-edged pattern (SmoothAlbedo): no corner anywhere but the geometry's.
+  // sharp-edged pattern (SmoothAlbedo): no corner anywhere but the geometry's. soft_textures
+  // makes that noise coarser and of lower contrast (fewer, weaker texture corners).
   bool smooth_textures = false;
+  bool soft_textures = false;
 };
 
 // The room with its furniture. The room, the lights and the set of classes are fixed; `seed`

@@ -40,8 +40,8 @@ void SyntheticOptions::Check() const {
   RGBDS_CHECK(std::isfinite(cy) && cy >= 0.0 && cy < height,
               "--cy {}: expected a principal point inside the {}-pixel-high image (0 = centre)", cy,
               height);
-  RGBDS_CHECK(textures == "blocky" || textures == "smooth",
-              "--textures '{}': expected blocky or smooth", textures);
+  RGBDS_CHECK(textures == "blocky" || textures == "smooth" || textures == "soft",
+              "--textures '{}': expected blocky, smooth or soft", textures);
   RGBDS_CHECK(threads >= 0, "--threads {}: expected 0 (all cores) or a positive thread count",
               threads);
 }
@@ -93,7 +93,8 @@ SyntheticStats GenerateSyntheticSequence(const std::filesystem::path& out_dir,
   synth::WriteTextFile(out_dir / "settings.yaml", synth::SettingsYamlText(options, camera));
 
   synth::Scene scene = synth::BuildScene(options.seed);
-  scene.smooth_textures = options.textures == "smooth";
+  scene.smooth_textures = options.textures != "blocky";
+  scene.soft_textures = options.textures == "soft";
   synth::SceneRenderer renderer(scene, camera);
   synth::RenderedFrame frame;
   spdlog::info("synth: rendering {} frames of {}x{} (seed {}, noise {}) into {}", options.frames,

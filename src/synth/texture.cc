@@ -281,13 +281,16 @@ float FractalNoise3(float x, float y, float z, int octaves, std::uint32_t seed) 
   return sum / total;
 }
 
-Eigen::Array3f SmoothAlbedo(const Material& surface_material, const SurfacePoint& surface) {
+Eigen::Array3f SmoothAlbedo(const Material& surface_material, const SurfacePoint& surface,
+                            bool soft) {
   Material material = surface_material;
   material.seed += static_cast<std::uint32_t>(surface.face) * 0x9e37U;
-  const Eigen::Vector3f p = surface.p_texture * 4.0f;  // the coarsest octave ~25 cm
+  // The coarsest octave ~25 cm (soft: ~40 cm).
+  const Eigen::Vector3f p = surface.p_texture * (soft ? 2.5f : 4.0f);
   const float shade = FractalNoise3(p.x(), p.y(), p.z(), 4, material.seed);
   const float tint = FractalNoise3(p.x() + 17.0f, p.y(), p.z(), 3, material.seed ^ 0x5bd1U);
-  Eigen::Array3f albedo = material.base * (0.35f + 1.3f * shade);
+  const float contrast = soft ? 0.8f : 1.3f;
+  Eigen::Array3f albedo = material.base * (1.0f - 0.5f * contrast + contrast * shade);
   albedo.x() *= 0.85f + 0.3f * tint;
   albedo.z() *= 1.15f - 0.3f * tint;
   return albedo.cwiseMax(0.0f).cwiseMin(1.0f);

@@ -26,7 +26,9 @@ Eigen::Array3f Albedo(const Material& material, const SurfacePoint& surface);
 
 // The smooth style: the material's base colour modulated by 3D fractal noise of the surface
 // point (features ~5-50 cm across, no sharp edge), per channel slightly differently.
-Eigen::Array3f SmoothAlbedo(const Material& material, const SurfacePoint& surface);
+// `soft`: features ~40 cm and up, contrast about 60 % of the smooth style's.
+Eigen::Array3f SmoothAlbedo(const Material& material, const SurfacePoint& surface,
+                            bool soft = false);
 
 // Smooth value noise in [0, 1) on a unit lattice, and its fractal sum over `octaves` octaves.
 float ValueNoise2(float x, float y, std::uint32_t seed);

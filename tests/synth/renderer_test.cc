@@ -102,7 +102,8 @@ int LargestStep(const cv::Mat& rgb) {
 TEST(SynthRenderer, SmoothTexturesHaveNoSharpEdgeOnAFlatWall) {
   // The bare room's +x wall seen straight on from 0.7 m: with the blocky style its patterns give
   // steps of a third of the grey range between neighbouring pixels, with the smooth one they
-  // differ by a few levels; depth and classes do not change.
+  // differ by a few levels (the soft one: less still, at lower contrast); depth and classes do
+  // not change.
   SyntheticOptions options;
   options.width = 320;  // ~1.5 cm of wall per pixel: the finest noise octave (~3 cm) is resolved
   options.height = 240;
@@ -125,6 +126,16 @@ TEST(SynthRenderer, SmoothTexturesHaveNoSharpEdgeOnAFlatWall) {
   cv::Scalar mean, deviation;
   cv::meanStdDev(smooth.rgb(wall), mean, deviation);
   EXPECT_GT(deviation[1], 8.0) << "the smooth wall must still have texture to track";
+  // The soft style: the same, of lower contrast.
+  RenderedFrame soft;
+  scene.soft_textures = true;
+  SceneRenderer(scene, camera).Render(T_world_cam, 1, &soft);
+  cv::Scalar soft_mean, soft_deviation;
+  cv::meanStdDev(soft.rgb(wall), soft_mean, soft_deviation);
+  EXPECT_LT(LargestStep(soft.rgb(wall)), 16);
+  EXPECT_LT(soft_deviation[1], 0.8 * deviation[1]);
+  EXPECT_GT(soft_deviation[1], 2.0);
+  EXPECT_EQ(cv::norm(blocky.depth, soft.depth, cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(blocky.depth, smooth.depth, cv::NORM_INF), 0.0);
   EXPECT_EQ(cv::norm(blocky.class_ids, smooth.class_ids, cv::NORM_INF), 0.0);
 }

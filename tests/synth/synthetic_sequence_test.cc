@@ -134,7 +134,7 @@ TEST(SynthOptions, RejectsBadValuesWithTheOptionInTheMessage) {
   expect_error(options, "--cx 700: expected a principal point inside the 640-pixel-wide image");
   options = {};
   options.textures = "glossy";
-  expect_error(options, "--textures 'glossy': expected blocky or smooth");
+  expect_error(options, "--textures 'glossy': expected blocky, smooth or soft");
   EXPECT_NO_THROW(SyntheticOptions().Check());
 }
 

@@ -25,7 +25,8 @@ struct SyntheticOptions {
   // one focal length only).
   double fx = 0.0, fy = 0.0, cx = 0.0, cy = 0.0;
   // Texture style: "blocky" (the default: sharp-edged patterns over noise, corners at many
-  // scales) or "smooth" (fractal noise only, under the same point lights).
+  // scales), "smooth" (fractal noise only, under the same point lights) or "soft" (coarser
+  // noise of lower contrast: few texture corners, most corners are silhouettes).
   std::string textures = "blocky";
   std::uint64_t seed = 1;  // scene texture / object placement / noise seed
   bool noise = false;      // Kinect-like depth noise, missing-depth holes, image noise

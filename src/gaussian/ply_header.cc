@@ -134,7 +134,10 @@ Header ReadHeader(std::istream& stream, const std::filesystem::path& path) {
     const std::string& keyword = words[0];
     if (keyword == "end_header") break;
     if (keyword == "comment") {
-      header.comments.push_back(line.size() > 8 ? line.substr(line.find("comment") + 8) : "");
+      // The comment is the text after the keyword and one separator, whatever whitespace
+      // (tabs, stray carriage returns) precedes the keyword.
+      const std::size_t text = line.find("comment") + 7;
+      header.comments.push_back(text < line.size() ? line.substr(text + 1) : "");
     } else if (keyword == "obj_info") {
       continue;
     } else if (keyword == "format") {

@@ -464,6 +464,25 @@ TEST_F(GaussianPlyTest, BrokenFilesNameTheFileAndTheProblem) {
   ExpectErrorMentions(read(Path("nan.ply")), Path("nan.ply"), "non-finite opacity");
 }
 
+TEST_F(GaussianPlyTest, CommentsAfterAnyLeadingWhitespaceAreRead) {
+  // WriteGaussianPly stores 45 f_rest at degree 2 and says so in a comment: with the comment
+  // indented by spaces and a tab it must still be read (else the f_rest count says degree 3).
+  WriteGaussianPly(Path("map.ply"), MakeModel(2, 3));
+  std::string bytes = ReadBytes(Path("map.ply"));
+  const std::string comment = "comment sh_degree 2\n";
+  const std::size_t at = bytes.find(comment);
+  ASSERT_NE(at, std::string::npos);
+  bytes.insert(at, " \t");
+  WriteBytes(Path("indented.ply"), bytes);
+  GaussianPlyInfo info;
+  ReadGaussianPly(Path("indented.ply"), {}, &info);
+  EXPECT_EQ(info.file_sh_degree, 2);
+
+  // A fuzzer's finding: a carriage return before a bare "comment" once read past the line's end.
+  WriteBytes(Path("bare.ply"), std::string("ply\n \rcomment\r\n\r\r\r\n\n\r\n\r"));
+  ExpectErrorMentions([this]() { ReadGaussianPly(Path("bare.ply")); }, Path("bare.ply"),
+                      "without end_header");
+}
 TEST_F(GaussianPlyTest, CapacitySmallerThanTheFileIsAnError) {
   WriteGaussianPly(Path("map.ply"), MakeModel(0, 5));
   GaussianPlyReadOptions options;

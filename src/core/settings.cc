@@ -236,6 +236,13 @@ void ParseGaussian(KeyReader& reader, GaussianOptions* gaussian) {
   reader.Read("Gaussian.semanticLr", &gaussian->semantic_lr);
 }
 
+void ParseTracking(KeyReader& reader, TrackingSettings* tracking) {
+  reader.Read("Tracking.denseDepth", &tracking->dense_depth);
+  reader.Read("Tracking.denseLevel", &tracking->dense_level);
+  reader.Read("Tracking.denseWeight", &tracking->dense_weight);
+  reader.Read("Tracking.depthWeights", &tracking->depth_weights);
+}
+
 void ParseEval(KeyReader& reader, EvalOptions* eval) {
   reader.Read("Eval.maxTimeDifference", &eval->max_time_difference);
   reader.Read("Eval.protocol", &eval->protocol);
@@ -385,6 +392,15 @@ void GaussianOptions::Check() const {
               position_lr_steps);
 }
 
+void TrackingSettings::Check() const {
+  RGBDS_CHECK(dense_level >= 0 && dense_level <= 5,
+              "key 'Tracking.denseLevel' is {}, expected 0..5 (the depth images are subsampled "
+              "2^level times)",
+              dense_level);
+  RGBDS_CHECK(std::isfinite(dense_weight) && dense_weight > 0.0,
+              "key 'Tracking.denseWeight' is {}, expected a finite weight > 0", dense_weight);
+}
+
 void EvalOptions::Check() const {
   RGBDS_CHECK(max_time_difference > 0.0,
               "key 'Eval.maxTimeDifference' is {}, expected a positive time in seconds",
@@ -413,6 +429,7 @@ void Settings::Check() const {
     orb.Check();
     dataset.Check();
     gaussian.Check();
+    tracking.Check();
     eval.Check();
   } catch (const Error& error) {
     throw Error(fmt::format("{}: {}", source.empty() ? "settings" : source.string(), error.what()));
@@ -464,6 +481,7 @@ Settings ParseSettings(const std::string& yaml_text, const std::string& source_n
   ParseOrb(reader, &settings.orb);
   ParseDataset(reader, &settings.dataset);
   ParseGaussian(reader, &settings.gaussian);
+  ParseTracking(reader, &settings.tracking);
   ParseEval(reader, &settings.eval);
   // Keys that only matter to ORB-SLAM3's viewer, IMU, stereo or atlas code: accepted silently so
   // that its files read unchanged.

@@ -8,6 +8,6 @@ rgbds_library(rgbds_slam_core
     tracker.cc local_mapper.cc slam_threads.cc
     bundle_window.cc global_bundle_adjustment.cc
     keyframe_database.cc loop_closer.cc
-    map_folder.cc map_database.cc
+    map_folder.cc map_database.cc dense_depth_sampler.cc
   PUBLIC_DEPS rgbds_core rgbds_io rgbds_features rgbds_slam_optim opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_calib3d nlohmann_json::nlohmann_json)

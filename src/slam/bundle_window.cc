@@ -60,6 +60,10 @@ BundleWindow MakeBundleWindow(const Map& map, const std::vector<KeyFrame*>& free
       observation.information =
           observer->calibration
               ->inverse_level_sigma2[static_cast<std::size_t>(features.keypoints[i].octave)];
+      if (features.HasDepth(i)) {
+        observation.disparity_information =
+            observer->calibration->DisparityInformation(features.depth[i]);
+      }
       window.problem.observations.push_back(observation);
     }
   }

@@ -28,6 +28,13 @@ std::shared_ptr<const FrameCalibration> FrameCalibration::Make(
   return calibration;
 }
 
+double FrameCalibration::DisparityInformation(float depth) const {
+  if (!depth_weights || !(depth > 0.0f)) return 0.0;
+  const double z = depth;
+  const double sigma = intrinsics.bf * depth_noise.Sigma(z) / (z * z);
+  return 1.0 / (sigma * sigma);
+}
+
 Eigen::Vector3d FrameFeatures::PointInCamera(std::size_t i, const PinholeCamera& camera) const {
   return camera.BackProject(undistorted[i].cast<double>(), depth[i]);
 }

@@ -274,6 +274,9 @@ bool LoopCloser::Verify(KeyFrame* keyframe, const std::vector<Candidate>& candid
         observation.information =
             calibration
                 .inverse_level_sigma2[static_cast<std::size_t>(features.keypoints[i].octave)];
+        if (features.HasDepth(i)) {
+          observation.disparity_information = calibration.DisparityInformation(features.depth[i]);
+        }
         observations.push_back(observation);
         observed.push_back(i);
       }

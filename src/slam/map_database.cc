@@ -1,6 +1,7 @@
 #include "rgbds/slam/map_database.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
@@ -15,7 +16,9 @@
 namespace rgbds::slam {
 namespace {
 
-constexpr BinaryFileKind kSparseMapKind{{'R', 'G', 'B', 'D', 'S', 'S', 'P', 'M'}, "sparse map", 1};
+// Version 2 adds the depth-aware weights (FrameCalibration::depth_weights and the noise model)
+// after each calibration's scale tables; version 1 files read as ORB-SLAM's weighting (off).
+constexpr BinaryFileKind kSparseMapKind{{'R', 'G', 'B', 'D', 'S', 'S', 'P', 'M'}, "sparse map", 2};
 constexpr std::int64_t kNone = -1;
 
 // --- Writing ---
@@ -48,6 +51,9 @@ void WriteCalibration(const FrameCalibration& calibration, BinaryFileWriter* out
   WriteFloats(calibration.scale_factors, out);
   WriteFloats(calibration.level_sigma2, out);
   WriteFloats(calibration.inverse_level_sigma2, out);
+  out->I32(calibration.depth_weights ? 1 : 0);
+  const DepthNoiseModel& noise = calibration.depth_noise;
+  for (const double value : {noise.constant, noise.quadratic, noise.offset}) out->F64(value);
 }
 
 void WriteFeatures(const FrameFeatures& features, std::int64_t keyframe_id, const std::string& name,
@@ -338,6 +344,23 @@ std::shared_ptr<const FrameCalibration> ReadCalibration(BinaryFileReader* in) {
   calibration->scale_factors = ReadLevels(in, calibration->levels, "scale factors");
   calibration->level_sigma2 = ReadLevels(in, calibration->levels, "level sigma^2");
   calibration->inverse_level_sigma2 = ReadLevels(in, calibration->levels, "inverse sigma^2");
+  calibration->depth_weights = false;
+  if (in->version() >= 2) {
+    const int depth_weights = in->I32();
+    if (depth_weights != 0 && depth_weights != 1) {
+      in->Fail("calibration depth-weights flag is {}, expected 0 or 1", depth_weights);
+    }
+    calibration->depth_weights = depth_weights == 1;
+    DepthNoiseModel& noise = calibration->depth_noise;
+    noise.constant = in->F64();
+    noise.quadratic = in->F64();
+    noise.offset = in->F64();
+    if (!(std::isfinite(noise.constant) && noise.constant > 0.0 && std::isfinite(noise.quadratic) &&
+          noise.quadratic >= 0.0 && std::isfinite(noise.offset))) {
+      in->Fail("calibration depth noise model {} + {} (z - {})^2 is not a positive sigma",
+               noise.constant, noise.quadratic, noise.offset);
+    }
+  }
   return calibration;
 }
 

@@ -60,6 +60,10 @@ TrackerOptions TrackerOptions::FromSettings(const Settings& settings) {
       std::max(1, static_cast<int>(std::lround(settings.camera.fps)));
   options.coverage_translation = settings.gaussian.keyframe_translation;
   options.coverage_rotation_deg = settings.gaussian.keyframe_rotation;
+  options.dense.enabled = settings.tracking.dense_depth;
+  options.dense.level = settings.tracking.dense_level;
+  options.dense.weight = settings.tracking.dense_weight;
+  options.depth_weights = settings.tracking.depth_weights;
   return options;
 }
 
@@ -87,6 +91,7 @@ void TrackerOptions::Check() const {
               "tracker odometry_horizon_keyframes is {}, expected >= 0",
               odometry_horizon_keyframes);
   pose_optimization.Check();
+  if (dense.enabled) dense.Check();
 }
 
 Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map* map,
@@ -98,8 +103,17 @@ Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map
       vocabulary_(vocabulary != nullptr && !vocabulary->empty() ? vocabulary : nullptr) {
   options_.Check();
   camera.Check("tracker camera");
-  calibration_ =
-      FrameCalibration::Make(camera, options_.baseline, options_.th_depth_baselines, extractor_);
+  {
+    auto calibration = std::make_shared<FrameCalibration>(*FrameCalibration::Make(
+        camera, options_.baseline, options_.th_depth_baselines, extractor_));
+    calibration->depth_weights = options_.depth_weights;
+    calibration->depth_noise = options_.dense.noise;
+    calibration_ = std::move(calibration);
+  }
+  if (options_.dense.enabled) {
+    dense_sampler_ =
+        std::make_unique<DenseDepthSampler>(camera, options_.dense.level, options_.dense.noise);
+  }
   // A map to continue (a loaded map database): the first frames relocalise in it, and it is
   // never discarded for a new one.
   const Map::ReadLock lock = map_->LockForReading();
@@ -137,6 +151,8 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
   }
   const auto tracking_start = std::chrono::steady_clock::now();
   sink_ms_ = 0.0;
+  dense_points_ = 0;
+  if (dense_sampler_ != nullptr) current_dense_ = dense_sampler_->Sample(data.depth);
 
   if (state_ == TrackingState::kNotInitialised) {
     Initialise(data, &stats);
@@ -205,6 +221,7 @@ FrameTrackingStats Tracker::Track(const FrameData& data) {
     }
     current_.DiscardOutliers();
     stats.matches = inliers;
+    stats.dense_points = dense_points_;
   } else {
     if (state_ == TrackingState::kOk) velocity_at_loss_ = velocity_;
     ++frames_lost_;
@@ -251,6 +268,7 @@ bool Tracker::Initialise(const FrameData& data, FrameTrackingStats* stats) {
   last_keyframe_ = keyframe;
   last_keyframe_frame_id_ = current_.id;
   current_.reference_keyframe = keyframe;
+  UseAsDenseReference(keyframe);
   state_ = TrackingState::kOk;
   stats->keyframe = true;
   stats->new_map = true;
@@ -270,6 +288,7 @@ void Tracker::StartNewMap() {
   state_ = TrackingState::kNotInitialised;
   reference_keyframe_ = nullptr;
   last_keyframe_ = nullptr;
+  dense_reference_keyframe_ = nullptr;
   velocity_.reset();
   velocity_at_loss_.reset();  // a dropout is never bridged into the new map
   frames_lost_ = 0;
@@ -324,7 +343,14 @@ void Tracker::UpdateLastFrame() {
   }
 }
 
-int Tracker::OptimizeCurrentPose() {
+void Tracker::UseAsDenseReference(KeyFrame* keyframe) {
+  if (dense_sampler_ == nullptr) return;
+  dense_reference_keyframe_ = keyframe;
+  dense_reference_ = current_dense_;
+  dense_sampler_->AddNormals(&dense_reference_);
+}
+
+int Tracker::OptimizeCurrentPose(bool with_dense) {
   std::vector<PoseObservation> observations;
   std::vector<std::size_t> indices;
   const FrameFeatures& features = *current_.features;
@@ -333,7 +359,10 @@ int Tracker::OptimizeCurrentPose() {
     PoseObservation observation;
     observation.p_world = current_.map_points[i]->p_world;
     observation.pixel = features.undistorted[i].cast<double>();
-    if (features.HasDepth(i)) observation.u_right = features.u_right[i];
+    if (features.HasDepth(i)) {
+      observation.u_right = features.u_right[i];
+      observation.disparity_information = calibration_->DisparityInformation(features.depth[i]);
+    }
     observation.information =
         calibration_->inverse_level_sigma2[static_cast<std::size_t>(features.keypoints[i].octave)];
     observations.push_back(observation);
@@ -341,8 +370,19 @@ int Tracker::OptimizeCurrentPose() {
   }
   if (observations.size() < 3) return 0;
   Pose T_cam_world = *current_.T_cam_world;
-  const PoseOptimizationResult result = OptimizePose(calibration_->intrinsics, &observations,
-                                                     &T_cam_world, options_.pose_optimization);
+  // The dense term, against the last keyframe's depth (culled keyframes have no reliable pose).
+  std::optional<DenseDepthTerm> dense;
+  if (with_dense && dense_reference_keyframe_ != nullptr && !dense_reference_keyframe_->bad) {
+    dense.emplace();
+    dense->source = &current_dense_;
+    dense->reference = &dense_reference_;
+    dense->T_reference_world = map_->KeyFramePose(dense_reference_keyframe_);
+    dense->options = options_.dense;
+  }
+  const PoseOptimizationResult result =
+      OptimizePose(calibration_->intrinsics, &observations, &T_cam_world,
+                   options_.pose_optimization, dense ? &*dense : nullptr);
+  if (dense) dense_points_ = result.dense_correspondences;
   current_.T_cam_world = T_cam_world;
   for (std::size_t k = 0; k < indices.size(); ++k) {
     current_.outlier[indices[k]] = observations[k].outlier;
@@ -499,7 +539,7 @@ bool Tracker::TrackLocalMap(int* inliers) {
   }
   const bool recently_relocalised = current_.id < last_relocalisation_frame_id_ + 2;
   SearchLocalPoints(in_view, recently_relocalised ? 5.0 : 3.0, &current_);
-  OptimizeCurrentPose();
+  OptimizeCurrentPose(/*with_dense=*/true);
   *inliers = 0;
   for (std::size_t i = 0; i < current_.size(); ++i) {
     const auto& point = current_.map_points[i];
@@ -706,6 +746,7 @@ void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record)
   current_.reference_keyframe = keyframe;
   last_keyframe_ = keyframe;
   last_keyframe_frame_id_ = current_.id;
+  UseAsDenseReference(keyframe);
   record->reference = keyframe;
   record->T_cam_reference = Pose::Identity();
   HandToSink(keyframe);

@@ -263,7 +263,7 @@ TEST_F(MapDatabaseEndToEnd, SavesAndLoadsEveryPartOfTheMap) {
     EXPECT_EQ(saved.culled_keyframes, map_->CulledKeyFrames().size());
     EXPECT_EQ(saved.map_points, map_->MapPointCount());
   }
-  EXPECT_EQ(info.format_version, 1u);
+  EXPECT_EQ(info.format_version, 2u);
   EXPECT_EQ(info.keyframes, saved.keyframes);
   EXPECT_EQ(info.culled_keyframes, saved.culled_keyframes);
   EXPECT_EQ(info.map_points, saved.map_points);
@@ -373,7 +373,13 @@ TEST_F(MapDatabaseEndToEnd, AFrameRelocalisesInTheLoadedMapAsInTheOriginal) {
       EXPECT_LT(
           (reloaded.T_cam_world.inverse().translation() - entry.T_world_cam.translation()).norm(),
           0.02)
-          << "frame " << index;
+          << "frame " << index << " gt error reloc "
+          << (reloaded.T_cam_world.inverse().translation() -
+              sequence_->Frame(index).T_world_cam->translation())
+                 .norm()
+          << " tracked "
+          << (entry.T_world_cam.translation() - sequence_->Frame(index).T_world_cam->translation())
+                 .norm();
     }
   }
 }
@@ -587,7 +593,7 @@ TEST(MapDatabase, RefusesTruncatedCorruptForeignAndNewerFiles) {
   expect_refused("foreign.bin", foreign, "not a sparse map file");
   std::vector<std::uint8_t> newer = bytes;
   newer[8] = 7;
-  expect_refused("newer.bin", newer, "version 7 is newer than this build reads (up to 1)");
+  expect_refused("newer.bin", newer, "version 7 is newer than this build reads (up to 2)");
   expect_refused("empty.bin", {}, "not a sparse map file");
 
   Map target;

@@ -152,6 +152,22 @@ struct GaussianOptions {
   void Check() const;
 };
 
+// This project's Tracking.* keys: the dense depth term of the frame pose (issue 24).
+struct TrackingSettings {
+  // Tracking.denseDepth: refine each frame's pose with its depth image against the last
+  // keyframe's (point-to-plane), in the same optimisation as the feature reprojections.
+  bool dense_depth = false;
+  // Tracking.denseLevel: the depth images are subsampled 2^level times (2: 160x120 at 640x480).
+  int dense_level = 2;
+  // Tracking.denseWeight: scales the dense residuals' information against the reprojections'.
+  double dense_weight = 1.0;
+  // Tracking.depthWeights: a keypoint's depth is weighted by the depth camera's noise model in
+  // pose optimisation and bundle adjustment (false: like one more pixel coordinate, as ORB-SLAM).
+  bool depth_weights = true;
+
+  void Check() const;
+};
+
 // This project's Eval.* keys.
 struct EvalOptions {
   // Eval.maxTimeDifference: trajectory association limit in seconds (TUM's evaluate_ate default).
@@ -182,6 +198,7 @@ struct Settings {
   OrbOptions orb;
   DatasetOptions dataset;
   GaussianOptions gaussian;
+  TrackingSettings tracking;
   EvalOptions eval;
   // Non-fatal findings (unknown keys); also logged as warnings when the file is read.
   std::vector<std::string> warnings;

@@ -14,6 +14,7 @@
 #include "rgbds/features/feature_matching.h"
 #include "rgbds/features/orb_extractor.h"
 #include "rgbds/features/vocabulary.h"
+#include "rgbds/slam/optim/dense_depth_alignment.h"
 #include "rgbds/slam/optim/rgbd_observation.h"
 
 namespace rgbds::slam {
@@ -34,6 +35,14 @@ struct FrameCalibration {
   std::vector<float> scale_factors;
   std::vector<float> level_sigma2;
   std::vector<float> inverse_level_sigma2;
+  // Depth-aware weights (Tracking.depthWeights): a keypoint's depth enters pose optimisation and
+  // bundle adjustment as a disparity with the noise model's sigma, not as a pixel coordinate.
+  bool depth_weights = true;
+  DepthNoiseModel depth_noise;
+
+  // The disparity information of a keypoint with this depth (metres): 1 / sigma_d^2 with
+  // sigma_d = bf sigma_z(z) / z^2 pixels; 0 without depth-aware weights or depth.
+  double DisparityInformation(float depth) const;
 
   // From the camera of the images, Stereo.b and Stereo.ThDepth (ORB-SLAM3: the close/far split
   // is at ThDepth baselines) and the extractor's scale tables.

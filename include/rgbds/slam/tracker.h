@@ -13,6 +13,7 @@
 #include "rgbds/features/vocabulary.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/io/trajectory_io.h"
+#include "rgbds/slam/dense_depth_sampler.h"
 #include "rgbds/slam/frame.h"
 #include "rgbds/slam/map.h"
 #include "rgbds/slam/optim/pose_optimization.h"
@@ -70,6 +71,12 @@ struct TrackerOptions {
   // 0: always relocalise.
   int max_dropout_frames = 10;
   PoseOptimizationOptions pose_optimization;
+  // The dense depth term of the local-map pose optimisation (Tracking.dense*): the frame's depth
+  // against the last keyframe's, point-to-plane.
+  DenseDepthOptions dense;
+  // Tracking.depthWeights: keypoint depths weighted by the depth noise model (dense.noise) in
+  // pose optimisation and bundle adjustment (FrameCalibration::depth_weights).
+  bool depth_weights = true;
   // Test hook (0 = off): the local map is limited to the newest this many keyframes and the
   // points they created, as if the scene were too large for older parts to come back into view.
   // Tracking then drifts like visual odometry until a loop is closed (the loop-closing tests and
@@ -94,7 +101,8 @@ struct FrameTrackingStats {
   TrackingState state = TrackingState::kNotInitialised;
   int features = 0;
   int features_with_depth = 0;
-  int matches = 0;  // pose-optimisation inliers that are map points
+  int matches = 0;       // pose-optimisation inliers that are map points
+  int dense_points = 0;  // points of the dense depth term in the final pose (0: not used)
   bool keyframe = false;
   bool relocalised = false;  // tracked again after being lost
   bool bridged = false;      // ... by the motion model over a short dropout, not by relocalising
@@ -155,7 +163,10 @@ class Tracker {
   // matches; false (nothing changed) with fewer than `min_inliers` inliers.
   bool PoseFromPnpRansac(int min_inliers);
   void UpdateLocalMap();
-  int OptimizeCurrentPose();
+  // `with_dense`: with the dense depth term against the last keyframe, when there is one.
+  int OptimizeCurrentPose(bool with_dense = false);
+  // The current frame's dense level becomes the reference of the dense depth term.
+  void UseAsDenseReference(KeyFrame* keyframe);
   // OptimizeCurrentPose(), then drops the outlier matches; returns the remaining matches to map
   // points (temporary motion-model points not counted).
   int OptimizeAndKeepInliers();
@@ -201,6 +212,12 @@ class Tracker {
   std::vector<TrajectoryRecord> trajectory_;
   double sink_ms_ = 0.0;
   bool continues_map_ = false;
+  // The dense depth term (null sampler: off): the current frame's level and the reference.
+  std::unique_ptr<DenseDepthSampler> dense_sampler_;
+  DenseDepthLevel current_dense_;
+  KeyFrame* dense_reference_keyframe_ = nullptr;
+  DenseDepthLevel dense_reference_;
+  int dense_points_ = 0;  // of the last optimisation with the term
 };
 
 }  // namespace rgbds::slam

@@ -20,6 +20,11 @@ namespace rgbds::slam {
 // Residual: sqrt(information) * (observed - projected), with p_cam = R_cam_world * p_world +
 // t_cam_world, u = fx x / z + cx, v = fy y / z + cy and, for kResiduals == 3, u_right = u - bf / z.
 // Its squared norm is the chi-square compared with kChi2Mono / kChi2Rgbd.
+//
+// With a disparity information (> 0; the depth noise model's), the third residual is instead
+// sqrt(disparity_information) * (observed (u - u_right) - bf / z): the measured depth as a
+// disparity, independent of the keypoint's position error, so that a depth camera's precise
+// depth weighs as what it is and not like one more pixel coordinate of the keypoint's level.
 
 // Below this |z| the projection is not finite; the evaluation fails (Ceres rejects the step).
 constexpr double kMinAbsDepth = 1e-12;
@@ -49,8 +54,9 @@ inline Eigen::Matrix<double, 3, 4> RotatedPointJacobian(const Eigen::Quaterniond
 template <int kResiduals>
 bool EvaluateReprojection(const RgbdIntrinsics& intrinsics,
                           const MeasurementVector<kResiduals>& observed, double sqrt_information,
-                          const double* pose, const double* p_world_data, double* residuals,
-                          double* jacobian_pose, double* jacobian_point) {
+                          double sqrt_disparity_information, const double* pose,
+                          const double* p_world_data, double* residuals, double* jacobian_pose,
+                          double* jacobian_point) {
   static_assert(kResiduals == 2 || kResiduals == 3, "mono (u, v) or RGB-D (u, v, u_right)");
   const Eigen::Map<const Eigen::Quaterniond> R_cam_world(pose);
   const Eigen::Map<const Eigen::Vector3d> t_cam_world(pose + 4);
@@ -65,7 +71,12 @@ bool EvaluateReprojection(const RgbdIntrinsics& intrinsics,
   residuals[0] = sqrt_information * (observed[0] - u);
   residuals[1] = sqrt_information * (observed[1] - v);
   if constexpr (kResiduals == 3) {
-    residuals[2] = sqrt_information * (observed[2] - (u - intrinsics.bf * inv_z));
+    if (sqrt_disparity_information > 0.0) {
+      residuals[2] =
+          sqrt_disparity_information * ((observed[0] - observed[2]) - intrinsics.bf * inv_z);
+    } else {
+      residuals[2] = sqrt_information * (observed[2] - (u - intrinsics.bf * inv_z));
+    }
   }
   if (jacobian_pose == nullptr && jacobian_point == nullptr) return true;
 
@@ -79,9 +90,15 @@ bool EvaluateReprojection(const RgbdIntrinsics& intrinsics,
   J_residual_cam(1, 1) = -intrinsics.fy * scaled_inv_z;
   J_residual_cam(1, 2) = intrinsics.fy * p_cam.y() * inv_z * scaled_inv_z;
   if constexpr (kResiduals == 3) {
-    J_residual_cam(2, 0) = -intrinsics.fx * scaled_inv_z;
-    J_residual_cam(2, 1) = 0.0;
-    J_residual_cam(2, 2) = (intrinsics.fx * p_cam.x() - intrinsics.bf) * inv_z * scaled_inv_z;
+    if (sqrt_disparity_information > 0.0) {
+      J_residual_cam(2, 0) = 0.0;
+      J_residual_cam(2, 1) = 0.0;
+      J_residual_cam(2, 2) = sqrt_disparity_information * intrinsics.bf * inv_z * inv_z;
+    } else {
+      J_residual_cam(2, 0) = -intrinsics.fx * scaled_inv_z;
+      J_residual_cam(2, 1) = 0.0;
+      J_residual_cam(2, 2) = (intrinsics.fx * p_cam.x() - intrinsics.bf) * inv_z * scaled_inv_z;
+    }
   }
   if (jacobian_pose != nullptr) {
     Eigen::Map<Eigen::Matrix<double, kResiduals, kPoseParameterSize, Eigen::RowMajor>> J_pose(
@@ -102,18 +119,21 @@ template <int kResiduals>
 class PoseOnlyReprojectionCost final
     : public ceres::SizedCostFunction<kResiduals, kPoseParameterSize> {
  public:
+  // `disparity_information` 0: the third residual is u_right's, weighted by `information`.
   PoseOnlyReprojectionCost(const RgbdIntrinsics& intrinsics, const Eigen::Vector3d& p_world,
-                           const MeasurementVector<kResiduals>& observed, double information)
+                           const MeasurementVector<kResiduals>& observed, double information,
+                           double disparity_information = 0.0)
       : intrinsics_(intrinsics),
         p_world_(p_world),
         observed_(observed),
-        sqrt_information_(std::sqrt(information)) {}
+        sqrt_information_(std::sqrt(information)),
+        sqrt_disparity_information_(std::sqrt(disparity_information)) {}
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    return EvaluateReprojection<kResiduals>(intrinsics_, observed_, sqrt_information_,
-                                            parameters[0], p_world_.data(), residuals,
-                                            jacobians != nullptr ? jacobians[0] : nullptr, nullptr);
+    return EvaluateReprojection<kResiduals>(
+        intrinsics_, observed_, sqrt_information_, sqrt_disparity_information_, parameters[0],
+        p_world_.data(), residuals, jacobians != nullptr ? jacobians[0] : nullptr, nullptr);
   }
 
  private:
@@ -121,6 +141,7 @@ class PoseOnlyReprojectionCost final
   Eigen::Vector3d p_world_;
   MeasurementVector<kResiduals> observed_;
   double sqrt_information_;
+  double sqrt_disparity_information_;
 };
 
 // Bundle-adjustment edge: parameter blocks (pose, p_world).
@@ -129,45 +150,51 @@ class BundleReprojectionCost final
     : public ceres::SizedCostFunction<kResiduals, kPoseParameterSize, 3> {
  public:
   BundleReprojectionCost(const RgbdIntrinsics& intrinsics,
-                         const MeasurementVector<kResiduals>& observed, double information)
-      : intrinsics_(intrinsics), observed_(observed), sqrt_information_(std::sqrt(information)) {}
+                         const MeasurementVector<kResiduals>& observed, double information,
+                         double disparity_information = 0.0)
+      : intrinsics_(intrinsics),
+        observed_(observed),
+        sqrt_information_(std::sqrt(information)),
+        sqrt_disparity_information_(std::sqrt(disparity_information)) {}
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    return EvaluateReprojection<kResiduals>(intrinsics_, observed_, sqrt_information_,
-                                            parameters[0], parameters[1], residuals,
-                                            jacobians != nullptr ? jacobians[0] : nullptr,
-                                            jacobians != nullptr ? jacobians[1] : nullptr);
+    return EvaluateReprojection<kResiduals>(
+        intrinsics_, observed_, sqrt_information_, sqrt_disparity_information_, parameters[0],
+        parameters[1], residuals, jacobians != nullptr ? jacobians[0] : nullptr,
+        jacobians != nullptr ? jacobians[1] : nullptr);
   }
 
  private:
   RgbdIntrinsics intrinsics_;
   MeasurementVector<kResiduals> observed_;
   double sqrt_information_;
+  double sqrt_disparity_information_;
 };
 
 // The cost of one observation: mono without u_right (no depth), RGB-D with it.
-inline std::unique_ptr<ceres::CostFunction> MakePoseOnlyCost(const RgbdIntrinsics& intrinsics,
-                                                             const Eigen::Vector3d& p_world,
-                                                             const Eigen::Vector2d& pixel,
-                                                             const std::optional<double>& u_right,
-                                                             double information) {
+inline std::unique_ptr<ceres::CostFunction> MakePoseOnlyCost(
+    const RgbdIntrinsics& intrinsics, const Eigen::Vector3d& p_world, const Eigen::Vector2d& pixel,
+    const std::optional<double>& u_right, double information, double disparity_information = 0.0) {
   if (!u_right) {
     return std::make_unique<PoseOnlyReprojectionCost<2>>(intrinsics, p_world, pixel, information);
   }
   return std::make_unique<PoseOnlyReprojectionCost<3>>(
-      intrinsics, p_world, Eigen::Vector3d(pixel.x(), pixel.y(), *u_right), information);
+      intrinsics, p_world, Eigen::Vector3d(pixel.x(), pixel.y(), *u_right), information,
+      disparity_information);
 }
 
 inline std::unique_ptr<ceres::CostFunction> MakeBundleCost(const RgbdIntrinsics& intrinsics,
                                                            const Eigen::Vector2d& pixel,
                                                            const std::optional<double>& u_right,
-                                                           double information) {
+                                                           double information,
+                                                           double disparity_information = 0.0) {
   if (!u_right) {
     return std::make_unique<BundleReprojectionCost<2>>(intrinsics, pixel, information);
   }
   return std::make_unique<BundleReprojectionCost<3>>(
-      intrinsics, Eigen::Vector3d(pixel.x(), pixel.y(), *u_right), information);
+      intrinsics, Eigen::Vector3d(pixel.x(), pixel.y(), *u_right), information,
+      disparity_information);
 }
 
 // The chi-square of one observation at `parameters`: its squared whitened residual, or +inf when

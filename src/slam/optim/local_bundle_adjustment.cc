@@ -37,12 +37,19 @@ void CheckProblem(const BundleProblem& problem) {
     RGBDS_CHECK(observation.point >= 0 && observation.point < num_points,
                 "bundle adjustment: observation {} refers to point {}, expected [0, {})", i,
                 observation.point, num_points);
-    RGBDS_CHECK(observation.pixel.allFinite() && (!observation.u_right || std::isfinite(*observation.u_right)),
+    RGBDS_CHECK(observation.pixel.allFinite() &&
+                    (!observation.u_right || std::isfinite(*observation.u_right)),
                 "bundle adjustment: observation {} has a non-finite keypoint ({}, {}, u_right {})",
-                i, observation.pixel.x(), observation.pixel.y(), observation.u_right.value_or(-1.0));
+                i, observation.pixel.x(), observation.pixel.y(),
+                observation.u_right.value_or(-1.0));
     RGBDS_CHECK(std::isfinite(observation.information) && observation.information > 0.0,
                 "bundle adjustment: observation {} has information {}, expected finite and > 0", i,
                 observation.information);
+    RGBDS_CHECK(std::isfinite(observation.disparity_information) &&
+                    observation.disparity_information >= 0.0,
+                "bundle adjustment: observation {} has disparity information {}, expected finite "
+                "and >= 0",
+                i, observation.disparity_information);
   }
 }
 
@@ -93,7 +100,7 @@ class BundleSolver {
     costs_.reserve(problem.observations.size());
     for (const BundleObservation& observation : problem.observations) {
       costs_.push_back(MakeBundleCost(intrinsics, observation.pixel, observation.u_right,
-                                      observation.information));
+                                      observation.information, observation.disparity_information));
     }
     included_.assign(problem.observations.size(), true);
   }

@@ -8,6 +8,7 @@
 #include <ceres/solver.h>
 
 #include "cost_functions.h"
+#include "dense_depth_cost.h"
 #include "pose_parameterization.h"
 #include "rgbds/core/error.h"
 
@@ -18,12 +19,19 @@ void CheckObservation(const PoseObservation& observation, std::size_t index) {
   RGBDS_CHECK(observation.p_world.allFinite(),
               "pose optimisation: observation {} has a non-finite map point ({}, {}, {})", index,
               observation.p_world.x(), observation.p_world.y(), observation.p_world.z());
-  RGBDS_CHECK(observation.pixel.allFinite() && (!observation.u_right || std::isfinite(*observation.u_right)),
+  RGBDS_CHECK(observation.pixel.allFinite() &&
+                  (!observation.u_right || std::isfinite(*observation.u_right)),
               "pose optimisation: observation {} has a non-finite keypoint ({}, {}, u_right {})",
-              index, observation.pixel.x(), observation.pixel.y(), observation.u_right.value_or(-1.0));
+              index, observation.pixel.x(), observation.pixel.y(),
+              observation.u_right.value_or(-1.0));
   RGBDS_CHECK(std::isfinite(observation.information) && observation.information > 0.0,
               "pose optimisation: observation {} has information {}, expected finite and > 0",
               index, observation.information);
+  RGBDS_CHECK(
+      std::isfinite(observation.disparity_information) && observation.disparity_information >= 0.0,
+      "pose optimisation: observation {} has disparity information {}, expected finite "
+      "and >= 0",
+      index, observation.disparity_information);
 }
 
 ceres::Solver::Options MakeSolverOptions(int iterations) {
@@ -52,7 +60,8 @@ void PoseOptimizationOptions::Check() const {
 
 PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
                                     std::vector<PoseObservation>* observations, Pose* T_cam_world,
-                                    const PoseOptimizationOptions& options) {
+                                    const PoseOptimizationOptions& options,
+                                    const DenseDepthTerm* dense) {
   RGBDS_CHECK(observations != nullptr && T_cam_world != nullptr,
               "pose optimisation: observations and T_cam_world must not be null");
   options.Check();
@@ -60,6 +69,7 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
   RGBDS_CHECK(T_cam_world->matrix().allFinite(),
               "pose optimisation: the initial T_cam_world has non-finite entries");
   for (std::size_t i = 0; i < observations->size(); ++i) CheckObservation((*observations)[i], i);
+  if (dense != nullptr) dense->options.Check();
 
   PoseOptimizationResult result;
   const int num_observations = static_cast<int>(observations->size());
@@ -74,7 +84,8 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
   costs.reserve(observations->size());
   for (const PoseObservation& observation : *observations) {
     costs.push_back(MakePoseOnlyCost(intrinsics, observation.p_world, observation.pixel,
-                                     observation.u_right, observation.information));
+                                     observation.u_right, observation.information,
+                                     observation.disparity_information));
   }
   ceres::HuberLoss huber_mono(options.huber_mono);
   ceres::HuberLoss huber_rgbd(options.huber_rgbd);
@@ -121,6 +132,20 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
     }
     // Too few inliers constrain 6 unknowns poorly: keep the pose reached so far.
     if (included < 3) break;
+    // The dense term, associated afresh at the pose this round starts from (its robust weights
+    // are fixed for the round: iteratively reweighted least squares).
+    std::unique_ptr<DensePointToPlaneCost> dense_cost;
+    if (dense != nullptr) {
+      std::vector<DenseCorrespondence> correspondences =
+          AssociateDense(*dense, FromPoseParameters(pose));
+      result.dense_correspondences = static_cast<int>(correspondences.size());
+      if (result.dense_correspondences >= dense->options.min_correspondences) {
+        dense_cost = std::make_unique<DensePointToPlaneCost>(std::move(correspondences));
+        problem.AddResidualBlock(dense_cost.get(), nullptr, pose_block);
+      } else {
+        result.dense_correspondences = 0;
+      }
+    }
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options, &problem, &summary);
     classify();

@@ -28,7 +28,13 @@ struct ReferenceReprojection {
     residuals[0] = sqrt_information * (observed[0] - u);
     residuals[1] = sqrt_information * (observed[1] - v);
     if constexpr (kResiduals == 3) {
-      residuals[2] = sqrt_information * (observed[2] - (u - intrinsics.bf / p_cam.z()));
+      if (sqrt_disparity_information > 0.0) {
+        // The depth as a disparity: observed (u - u_right) against bf / z.
+        residuals[2] =
+            sqrt_disparity_information * ((observed[0] - observed[2]) - intrinsics.bf / p_cam.z());
+      } else {
+        residuals[2] = sqrt_information * (observed[2] - (u - intrinsics.bf / p_cam.z()));
+      }
     }
     return true;
   }
@@ -36,6 +42,7 @@ struct ReferenceReprojection {
   RgbdIntrinsics intrinsics;
   MeasurementVector<kResiduals> observed;
   double sqrt_information;
+  double sqrt_disparity_information = 0.0;
 };
 
 template <int kResiduals>
@@ -77,18 +84,19 @@ MeasurementVector<kResiduals> Measurement(const Configuration& configuration) {
   return configuration.observed.head<kResiduals>();
 }
 
+// `disparity_information` > 0: the depth-aware form of the third residual.
 template <int kResiduals>
-void ExpectPoseOnlyMatchesAutoDiff() {
+void ExpectPoseOnlyMatchesAutoDiff(double disparity_information = 0.0) {
   std::mt19937 random(7 + kResiduals);
   for (int trial = 0; trial < 100; ++trial) {
     const Configuration configuration = RandomConfiguration(random);
-    const PoseOnlyReprojectionCost<kResiduals> analytic(TestIntrinsics(), configuration.p_world,
-                                                        Measurement<kResiduals>(configuration),
-                                                        configuration.information);
+    const PoseOnlyReprojectionCost<kResiduals> analytic(
+        TestIntrinsics(), configuration.p_world, Measurement<kResiduals>(configuration),
+        configuration.information, disparity_information);
     ceres::AutoDiffCostFunction<ReferencePoseOnly<kResiduals>, kResiduals, kPoseParameterSize>
         reference(new ReferencePoseOnly<kResiduals>{
             {TestIntrinsics(), Measurement<kResiduals>(configuration),
-             std::sqrt(configuration.information)},
+             std::sqrt(configuration.information), std::sqrt(disparity_information)},
             configuration.p_world});
 
     const double* parameters[1] = {configuration.pose.data()};
@@ -111,18 +119,23 @@ TEST(PoseOnlyReprojectionCost, MonoJacobianMatchesAutoDiff) { ExpectPoseOnlyMatc
 
 TEST(PoseOnlyReprojectionCost, RgbdJacobianMatchesAutoDiff) { ExpectPoseOnlyMatchesAutoDiff<3>(); }
 
+TEST(PoseOnlyReprojectionCost, DepthAwareRgbdJacobianMatchesAutoDiff) {
+  ExpectPoseOnlyMatchesAutoDiff<3>(/*disparity_information=*/250.0);
+}
+
 template <int kResiduals>
-void ExpectBundleMatchesAutoDiff() {
+void ExpectBundleMatchesAutoDiff(double disparity_information = 0.0) {
   std::mt19937 random(17 + kResiduals);
   for (int trial = 0; trial < 100; ++trial) {
     const Configuration configuration = RandomConfiguration(random);
     const BundleReprojectionCost<kResiduals> analytic(
-        TestIntrinsics(), Measurement<kResiduals>(configuration), configuration.information);
+        TestIntrinsics(), Measurement<kResiduals>(configuration), configuration.information,
+        disparity_information);
     ceres::AutoDiffCostFunction<ReferenceReprojection<kResiduals>, kResiduals, kPoseParameterSize,
                                 3>
-        reference(new ReferenceReprojection<kResiduals>{TestIntrinsics(),
-                                                        Measurement<kResiduals>(configuration),
-                                                        std::sqrt(configuration.information)});
+        reference(new ReferenceReprojection<kResiduals>{
+            TestIntrinsics(), Measurement<kResiduals>(configuration),
+            std::sqrt(configuration.information), std::sqrt(disparity_information)});
 
     const double* parameters[2] = {configuration.pose.data(), configuration.p_world.data()};
     Eigen::Matrix<double, kResiduals, 1> residual, reference_residual;
@@ -149,6 +162,10 @@ void ExpectBundleMatchesAutoDiff() {
 TEST(BundleReprojectionCost, MonoJacobiansMatchAutoDiff) { ExpectBundleMatchesAutoDiff<2>(); }
 
 TEST(BundleReprojectionCost, RgbdJacobiansMatchAutoDiff) { ExpectBundleMatchesAutoDiff<3>(); }
+
+TEST(BundleReprojectionCost, DepthAwareRgbdJacobiansMatchAutoDiff) {
+  ExpectBundleMatchesAutoDiff<3>(/*disparity_information=*/250.0);
+}
 
 // Independent of how the ambient coordinates are differentiated: the Jacobian Ceres actually
 // uses (ambient Jacobian times the manifold's PlusJacobian) against central differences of the
@@ -204,6 +221,22 @@ TEST(BundleReprojectionCost, ResidualIsWhitenedObservedMinusProjected) {
   EXPECT_NEAR(residual[2], 2.0 * -0.5, 1e-12);
   EXPECT_NEAR(ChiSquare(cost, parameters), 4.0 + 16.0 + 1.0, 1e-12);
   EXPECT_EQ(ChiSquareThreshold(cost), kChi2Rgbd);
+}
+
+TEST(BundleReprojectionCost, DepthAwareThirdResidualIsTheWhitenedDisparityError) {
+  const RgbdIntrinsics intrinsics = TestIntrinsics();
+  const PoseParameters identity = ToPoseParameters(Pose::Identity());
+  const Eigen::Vector3d p_world(0.4, -0.2, 2.0);
+  // Observed disparity 425.5 - 404.0 = 21.5 against bf / z = 40 / 2 = 20; sqrt(100) * 1.5 = 15,
+  // whatever the keypoint's own position error (u is 1 pixel off here).
+  const BundleReprojectionCost<3> cost(intrinsics, Eigen::Vector3d(425.5, 185.5, 404.0), 4.0,
+                                       100.0);
+  const double* parameters[2] = {identity.data(), p_world.data()};
+  Eigen::Vector3d residual;
+  ASSERT_TRUE(cost.Evaluate(parameters, residual.data(), nullptr));
+  EXPECT_NEAR(residual[0], 2.0 * 1.0, 1e-12);
+  EXPECT_NEAR(residual[1], 2.0 * -2.0, 1e-12);
+  EXPECT_NEAR(residual[2], 10.0 * 1.5, 1e-12);
 }
 
 TEST(BundleReprojectionCost, FailsForPointOnTheCameraPlane) {

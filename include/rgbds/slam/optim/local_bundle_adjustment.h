@@ -30,7 +30,9 @@ struct BundleObservation {
   int point = -1;                                   // index into BundleProblem::points
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // undistorted keypoint
   std::optional<double> u_right;  // the keypoint's virtual right coordinate; empty: no depth (mono)
-  double information = 1.0;                         // 1 / sigma^2 of the keypoint's level
+  double information = 1.0;       // 1 / sigma^2 of the keypoint's level
+  // As PoseObservation::disparity_information (0: ORB-SLAM's weighting of u_right).
+  double disparity_information = 0.0;
   bool outlier = false;  // out: chi-square above threshold or behind the camera after the solve
 };
 

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 
 #include "rgbds/core/pose.h"
+#include "rgbds/slam/optim/dense_depth_alignment.h"
 #include "rgbds/slam/optim/rgbd_observation.h"
 
 namespace rgbds::slam {
@@ -15,7 +16,10 @@ struct PoseObservation {
   Eigen::Vector3d p_world = Eigen::Vector3d::Zero();  // the map point (held fixed)
   Eigen::Vector2d pixel = Eigen::Vector2d::Zero();    // the undistorted keypoint
   std::optional<double> u_right;  // the keypoint's virtual right coordinate; empty: no depth (mono)
-  double information = 1.0;  // 1 / sigma^2 of the keypoint's pyramid level
+  double information = 1.0;       // 1 / sigma^2 of the keypoint's pyramid level
+  // 1 / sigma^2 (pixels^-2) of the measured disparity u - u_right = bf / z, from the depth noise
+  // model; 0: u_right is weighted like the keypoint, by `information` (ORB-SLAM's weighting).
+  double disparity_information = 0.0;
   // In: an observation already known to be an outlier is left out from the start (of the first
   // round; like every observation it is re-classified after each round, so it can come back).
   // Out: whether its last chi-square exceeded the threshold (or the point is behind the camera).
@@ -37,13 +41,18 @@ struct PoseOptimizationOptions {
 struct PoseOptimizationResult {
   int inliers = 0;   // observations below the threshold after the last round
   int outliers = 0;  // the rest
+  // Points of the dense depth term in its last round (0: no term, or too few associated).
+  int dense_correspondences = 0;
 };
 
 // Refines T_cam_world from 2D-3D (and depth) correspondences with Ceres; `observations` gets the
 // final outlier flags. With fewer than 3 observations the pose is left unchanged and every
-// observation is reported as an outlier. Thread-safe (no shared state); single-threaded solve.
+// observation is reported as an outlier. With `dense` (may be null), each round also has the dense
+// depth term (dense_depth_alignment.h), re-associated at the round's starting pose; it never
+// decides the outlier flags. Thread-safe (no shared state); single-threaded solve.
 PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
                                     std::vector<PoseObservation>* observations, Pose* T_cam_world,
-                                    const PoseOptimizationOptions& options = {});
+                                    const PoseOptimizationOptions& options = {},
+                                    const DenseDepthTerm* dense = nullptr);
 
 }  // namespace rgbds::slam

@@ -241,6 +241,7 @@ void ParseTracking(KeyReader& reader, TrackingSettings* tracking) {
   reader.Read("Tracking.denseLevel", &tracking->dense_level);
   reader.Read("Tracking.denseWeight", &tracking->dense_weight);
   reader.Read("Tracking.depthWeights", &tracking->depth_weights);
+  reader.Read("Tracking.depthNoiseScale", &tracking->depth_noise_scale);
 }
 
 void ParseEval(KeyReader& reader, EvalOptions* eval) {
@@ -399,6 +400,9 @@ void TrackingSettings::Check() const {
               dense_level);
   RGBDS_CHECK(std::isfinite(dense_weight) && dense_weight > 0.0,
               "key 'Tracking.denseWeight' is {}, expected a finite weight > 0", dense_weight);
+  RGBDS_CHECK(std::isfinite(depth_noise_scale) && depth_noise_scale > 0.0,
+              "key 'Tracking.depthNoiseScale' is {}, expected a finite factor > 0",
+              depth_noise_scale);
 }
 
 void EvalOptions::Check() const {

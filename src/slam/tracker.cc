@@ -64,6 +64,8 @@ TrackerOptions TrackerOptions::FromSettings(const Settings& settings) {
   options.dense.level = settings.tracking.dense_level;
   options.dense.weight = settings.tracking.dense_weight;
   options.depth_weights = settings.tracking.depth_weights;
+  options.dense.noise.constant *= settings.tracking.depth_noise_scale;
+  options.dense.noise.quadratic *= settings.tracking.depth_noise_scale;
   return options;
 }
 
@@ -379,9 +381,29 @@ int Tracker::OptimizeCurrentPose(bool with_dense) {
     dense->T_reference_world = map_->KeyFramePose(dense_reference_keyframe_);
     dense->options = options_.dense;
   }
-  const PoseOptimizationResult result =
+  PoseOptimizationResult result =
       OptimizePose(calibration_->intrinsics, &observations, &T_cam_world,
                    options_.pose_optimization, dense ? &*dense : nullptr);
+  // Guard of the depth-aware weights: where the keypoints' depths disagree with the map (colour
+  // and depth taken at different times in fast motion, keypoints on depth edges), their precise
+  // weights can reject enough matches to lose the frame; then the frame is solved again from the
+  // same start with ORB-SLAM's weighting, and the solve with more inliers is kept.
+  if (calibration_->depth_weights && result.inliers < options_.min_inliers) {
+    std::vector<PoseObservation> fallback = observations;
+    for (PoseObservation& observation : fallback) {
+      observation.disparity_information = 0.0;
+      observation.outlier = false;
+    }
+    Pose fallback_pose = *current_.T_cam_world;
+    const PoseOptimizationResult fallback_result =
+        OptimizePose(calibration_->intrinsics, &fallback, &fallback_pose,
+                     options_.pose_optimization, dense ? &*dense : nullptr);
+    if (fallback_result.inliers > result.inliers) {
+      observations = std::move(fallback);
+      T_cam_world = fallback_pose;
+      result = fallback_result;
+    }
+  }
   if (dense) dense_points_ = result.dense_correspondences;
   current_.T_cam_world = T_cam_world;
   for (std::size_t k = 0; k < indices.size(); ++k) {

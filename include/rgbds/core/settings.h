@@ -164,6 +164,9 @@ struct TrackingSettings {
   // Tracking.depthWeights: a keypoint's depth is weighted by the depth camera's noise model in
   // pose optimisation and bundle adjustment (false: like one more pixel coordinate, as ORB-SLAM).
   bool depth_weights = true;
+  // Tracking.depthNoiseScale: multiplies the depth noise model's sigma (Kinect v1 by default:
+  // 1.2 mm + 1.9 mm (z - 0.4)^2), for sensors or registrations noisier or cleaner than that.
+  double depth_noise_scale = 1.0;
 
   void Check() const;
 };

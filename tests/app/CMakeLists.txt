@@ -38,3 +38,9 @@ add_test(NAME tum_fr1_rpy_tracking
                  ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/real_data_work)
 set_tests_properties(tum_fr1_rpy_tracking PROPERTIES LABELS real-data SKIP_RETURN_CODE 77
                      TIMEOUT 300)
+# Tracking on a noise-free scene with non-default intrinsics and soft textures: ATE and Sim(3)
+# scale bounded, with a control run that must still show the drift the depth weights fixed.
+add_test(NAME soft_scene_tracking
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soft_scene_test.sh $<TARGET_FILE:rgbds_slam>
+                 ${CMAKE_CURRENT_BINARY_DIR}/soft_scene_work)
+set_tests_properties(soft_scene_tracking PROPERTIES TIMEOUT 900)

@@ -5,15 +5,15 @@
 #
 #   real_data_test.sh RGBDS_SLAM SOURCE_DIR WORK_DIR
 #
-# The bound: 2.46 cm measured 2026-12-24 at 1a8a178 (ORB-SLAM3 v1.0 RGB-D: 2.62 cm on the
-# same frames), plus ~12 % for floating-point differences between machines. Lower it when
-# tracking improves; never raise it to let a change pass.
+# The bound: 1.94 cm measured 2026-12-24 with the depth-aware weights (2.46 cm before them;
+# ORB-SLAM3 v1.0 RGB-D: 2.62 cm on the same frames), plus ~11 % for floating-point differences
+# between machines. Lower it when tracking improves; never raise it to let a change pass.
 set -euo pipefail
 slam=$1
 source_dir=$2
 work=$3
 data=$source_dir/../shared/data/tum_fr1_rpy_250
-bound_cm=2.75
+bound_cm=2.15
 fail() { echo "real_data_test: FAIL: $*" >&2; exit 1; }
 if [ ! -d "$data" ]; then
   echo "real_data_test: $data is absent; skipped (it needs the shared test data beside the clone)"

@@ -43,4 +43,5 @@ set_tests_properties(tum_fr1_rpy_tracking PROPERTIES LABELS real-data SKIP_RETUR
 add_test(NAME soft_scene_tracking
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/soft_scene_test.sh $<TARGET_FILE:rgbds_slam>
                  ${CMAKE_CURRENT_BINARY_DIR}/soft_scene_work)
-set_tests_properties(soft_scene_tracking PROPERTIES TIMEOUT 900)
+# Label `long`: tools/sanitize.sh leaves it out (its renderer runs 9x slower under ASan).
+set_tests_properties(soft_scene_tracking PROPERTIES LABELS long TIMEOUT 900)

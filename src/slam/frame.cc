@@ -12,7 +12,8 @@ namespace rgbds::slam {
 
 std::shared_ptr<const FrameCalibration> FrameCalibration::Make(
     const PinholeCamera& camera, double baseline, double th_depth_baselines,
-    const features::OrbExtractor& extractor) {
+    const features::OrbExtractor& extractor, bool depth_weights,
+    const DepthNoiseModel& depth_noise) {
   auto calibration = std::make_shared<FrameCalibration>();
   calibration->camera = camera;
   calibration->intrinsics = {camera.fx(), camera.fy(), camera.cx(), camera.cy(),
@@ -25,6 +26,8 @@ std::shared_ptr<const FrameCalibration> FrameCalibration::Make(
   calibration->scale_factors = extractor.scale_factors();
   calibration->level_sigma2 = extractor.level_sigma2();
   calibration->inverse_level_sigma2 = extractor.inverse_level_sigma2();
+  calibration->depth_weights = depth_weights;
+  calibration->depth_noise = depth_noise;
   return calibration;
 }
 

@@ -1,7 +1,6 @@
 #include "rgbds/slam/map_database.h"
 
 #include <algorithm>
-#include <cmath>
 #include <sstream>
 #include <unordered_map>
 #include <unordered_set>
@@ -51,7 +50,7 @@ void WriteCalibration(const FrameCalibration& calibration, BinaryFileWriter* out
   WriteFloats(calibration.scale_factors, out);
   WriteFloats(calibration.level_sigma2, out);
   WriteFloats(calibration.inverse_level_sigma2, out);
-  out->I32(calibration.depth_weights ? 1 : 0);
+  out->Bool(calibration.depth_weights);
   const DepthNoiseModel& noise = calibration.depth_noise;
   for (const double value : {noise.constant, noise.quadratic, noise.offset}) out->F64(value);
 }
@@ -346,19 +345,15 @@ std::shared_ptr<const FrameCalibration> ReadCalibration(BinaryFileReader* in) {
   calibration->inverse_level_sigma2 = ReadLevels(in, calibration->levels, "inverse sigma^2");
   calibration->depth_weights = false;
   if (in->version() >= 2) {
-    const int depth_weights = in->I32();
-    if (depth_weights != 0 && depth_weights != 1) {
-      in->Fail("calibration depth-weights flag is {}, expected 0 or 1", depth_weights);
-    }
-    calibration->depth_weights = depth_weights == 1;
+    calibration->depth_weights = in->Bool();
     DepthNoiseModel& noise = calibration->depth_noise;
     noise.constant = in->F64();
     noise.quadratic = in->F64();
     noise.offset = in->F64();
-    if (!(std::isfinite(noise.constant) && noise.constant > 0.0 && std::isfinite(noise.quadratic) &&
-          noise.quadratic >= 0.0 && std::isfinite(noise.offset))) {
-      in->Fail("calibration depth noise model {} + {} (z - {})^2 is not a positive sigma",
-               noise.constant, noise.quadratic, noise.offset);
+    try {
+      noise.Check();
+    } catch (const Error& error) {
+      in->Fail("calibration: {}", error.what());
     }
   }
   return calibration;

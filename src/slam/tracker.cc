@@ -105,13 +105,8 @@ Tracker::Tracker(const TrackerOptions& options, const PinholeCamera& camera, Map
       vocabulary_(vocabulary != nullptr && !vocabulary->empty() ? vocabulary : nullptr) {
   options_.Check();
   camera.Check("tracker camera");
-  {
-    auto calibration = std::make_shared<FrameCalibration>(*FrameCalibration::Make(
-        camera, options_.baseline, options_.th_depth_baselines, extractor_));
-    calibration->depth_weights = options_.depth_weights;
-    calibration->depth_noise = options_.dense.noise;
-    calibration_ = std::move(calibration);
-  }
+  calibration_ = FrameCalibration::Make(camera, options_.baseline, options_.th_depth_baselines,
+                                        extractor_, options_.depth_weights, options_.dense.noise);
   if (options_.dense.enabled) {
     dense_sampler_ =
         std::make_unique<DenseDepthSampler>(camera, options_.dense.level, options_.dense.noise);

@@ -46,9 +46,12 @@ struct FrameCalibration {
 
   // From the camera of the images, Stereo.b and Stereo.ThDepth (ORB-SLAM3: the close/far split
   // is at ThDepth baselines) and the extractor's scale tables.
+  // `depth_weights` and `depth_noise` as above (Tracking.depthWeights, the noise model).
   static std::shared_ptr<const FrameCalibration> Make(const PinholeCamera& camera, double baseline,
                                                       double th_depth_baselines,
-                                                      const features::OrbExtractor& extractor);
+                                                      const features::OrbExtractor& extractor,
+                                                      bool depth_weights = true,
+                                                      const DepthNoiseModel& depth_noise = {});
 };
 
 // Keypoints of one image with their depths: immutable once built, shared by a frame and the

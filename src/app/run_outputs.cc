@@ -95,14 +95,14 @@ void WriteFrameStatistics(const std::filesystem::path& path,
                           const std::vector<slam::FrameTrackingStats>& frames) {
   WriteFileAtomically(path, [&frames](std::ostream& file) {
     file << "frame,timestamp,state,features,features_with_depth,matches,keyframe,relocalised,"
-            "new_map,extraction_ms,tracking_ms,total_ms\n";
+            "new_map,extraction_ms,tracking_ms,total_ms,dense_points\n";
     for (const slam::FrameTrackingStats& stats : frames) {
-      file << fmt::format("{},{:.6f},{},{},{},{},{},{},{},{:.3f},{:.3f},{:.3f}\n",
+      file << fmt::format("{},{:.6f},{},{},{},{},{},{},{},{:.3f},{:.3f},{:.3f},{}\n",
                           stats.frame_index, stats.timestamp, slam::TrackingStateName(stats.state),
                           stats.features, stats.features_with_depth, stats.matches,
                           stats.keyframe ? 1 : 0, stats.relocalised ? 1 : 0, stats.new_map ? 1 : 0,
                           stats.extraction_ms, stats.tracking_ms,
-                          stats.extraction_ms + stats.tracking_ms);
+                          stats.extraction_ms + stats.tracking_ms, stats.dense_points);
     }
   });
 }

@@ -127,6 +127,17 @@ done
 [ "$(grep -vc '^#' "$track_run/trajectory.txt")" -eq 40 ] || fail "track: trajectory.txt does not hold 40 poses"
 [ "$(wc -l <"$track_run/tracking_stats.csv")" -eq 41 ] || fail "track: tracking_stats.csv does not hold 40 frames"
 grep -q "^track: 40 frames, 40 tracked" "$work/track.txt" || fail "track: summary line missing or frames lost"
+head -n 1 "$track_run/tracking_stats.csv" | grep -q ',dense_points$' ||
+  fail "track: tracking_stats.csv has no dense_points column"
+awk -F, 'NR > 1 && $13 != 0 { bad = 1 } END { exit bad }' "$track_run/tracking_stats.csv" ||
+  fail "track: dense_points non-zero with the dense depth term off"
+# The dense depth term on: its point count reaches the statistics once a keyframe exists.
+cp "$track_data/settings.yaml" "$work/dense.yaml"
+echo "Tracking.denseDepth: true" >>"$work/dense.yaml"
+"$binary" track --config "$work/dense.yaml" --dataset "$track_data" --out "$work/track_dense" \
+  --max-frames 8 --sequential --no-loop-closing --no-eval >/dev/null 2>&1 || fail "track with denseDepth exited non-zero"
+awk -F, 'NR > 2 && $13 < 100 { bad = 1 } NR > 2 { rows++ } END { exit bad || rows != 7 }' \
+  "$work/track_dense/tracking_stats.csv" || fail "track: dense_points below 100 with the dense depth term on"
 grep -q "ATE (cm)" "$work/track.txt" || fail "track: ATE missing"
 grep -q '"tracking_ms"' "$track_run/timing.json" || fail "track: timing.json has no tracking times"
 expect_error "track a missing dataset" "does-not-exist" "$binary" track --dataset "$work/does-not-exist" --out "$work/track_bad"

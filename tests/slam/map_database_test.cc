@@ -6,6 +6,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
@@ -599,6 +601,67 @@ TEST(MapDatabase, RefusesTruncatedCorruptForeignAndNewerFiles) {
   Map target;
   ExpectContains(ErrorOf([&] { LoadSparseMap(folder / "missing.bin", nullptr, &target); }),
                  "cannot open sparse map file");
+}
+
+// A version-1 file (written before the depth-aware weights) made from a version-2 one: each
+// calibration's trailing depth-weights flag and noise model removed, the version set to 1 and
+// the trailer (payload size, checksum) rewritten.
+std::vector<std::uint8_t> AsVersion1(std::vector<std::uint8_t> bytes,
+                                     const FrameCalibration& calibration) {
+  std::vector<std::uint8_t> tail{static_cast<std::uint8_t>(calibration.depth_weights ? 1 : 0)};
+  const DepthNoiseModel& noise = calibration.depth_noise;
+  for (const double value : {noise.constant, noise.quadratic, noise.offset}) {
+    const auto* raw = reinterpret_cast<const std::uint8_t*>(&value);
+    tail.insert(tail.end(), raw, raw + sizeof(value));
+  }
+  const auto found = std::search(bytes.begin(), bytes.end(), tail.begin(), tail.end());
+  EXPECT_NE(found, bytes.end()) << "no calibration tail in the version-2 file";
+  if (found == bytes.end()) return bytes;
+  EXPECT_EQ(std::search(found + 1, bytes.end(), tail.begin(), tail.end()), bytes.end())
+      << "the calibration tail is not unique";
+  bytes.erase(found, found + static_cast<std::ptrdiff_t>(tail.size()));
+  bytes[8] = 1;  // format version, uint32 little-endian after the 8-byte magic
+  constexpr std::size_t kHeader = 16, kTrailer = 16;
+  bytes.resize(bytes.size() - kTrailer);
+  const std::uint64_t payload = bytes.size() - kHeader;
+  const auto* size_bytes = reinterpret_cast<const std::uint8_t*>(&payload);
+  bytes.insert(bytes.end(), size_bytes, size_bytes + sizeof(payload));
+  const std::uint64_t hash = Fnv1a64::Of(bytes.data(), bytes.size());
+  const auto* hash_bytes = reinterpret_cast<const std::uint8_t*>(&hash);
+  bytes.insert(bytes.end(), hash_bytes, hash_bytes + sizeof(hash));
+  return bytes;
+}
+
+TEST(MapDatabase, ReadsAVersion1FileWithOrbSlamWeighting) {
+  Map map;
+  BuildSmallMap(&map);
+  std::shared_ptr<const FrameCalibration> calibration;
+  {
+    const Map::ReadLock lock = map.LockForReading();
+    calibration = map.FirstKeyFrame()->calibration;
+  }
+  ASSERT_TRUE(calibration->depth_weights);
+  const fs::path folder = DatabaseFolder("version1");
+  const fs::path current = folder / "current.bin";
+  const SparseMapInfo written = SaveSparseMap(map, nullptr, current);
+  EXPECT_EQ(written.format_version, 2u);
+  const fs::path old = folder / "version1.bin";
+  WriteBytes(old, AsVersion1(ReadBytes(current), *calibration));
+
+  Map loaded;
+  const SparseMapInfo info = LoadSparseMap(old, nullptr, &loaded);
+  EXPECT_EQ(info.format_version, 1u);
+  EXPECT_EQ(info.keyframes, 3u);
+  EXPECT_EQ(info.map_points, 30u);
+  const Map::ReadLock lock = loaded.LockForReading();
+  const FrameCalibration& read = *loaded.FirstKeyFrame()->calibration;
+  EXPECT_FALSE(read.depth_weights);
+  EXPECT_EQ(read.DisparityInformation(2.0f), 0.0);
+  EXPECT_EQ(read.intrinsics.bf, calibration->intrinsics.bf);
+  EXPECT_EQ(read.level_sigma2, calibration->level_sigma2);
+  for (const KeyFrame* keyframe : loaded.KeyFrames()) {
+    EXPECT_EQ(keyframe->calibration.get(), &read) << "keyframe " << keyframe->id;
+  }
 }
 
 TEST(MapDatabase, VocabularyFingerprintIsTheBinaryFormatsBodyHash) {

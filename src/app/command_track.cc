@@ -188,13 +188,14 @@ int RunTrack(const TrackArguments& arguments) {
   fmt::print(
       "track: {} frames, {} tracked, {} not tracked, {} relocalised; {} keyframes ({} culled), "
       "{} map points; tracking thread per frame: median {:.1f} ms, mean {:.1f} ms, p95 {:.1f} ms; "
-      "local mapping {:.1f} ms per keyframe\n",
+      "local mapping {:.1f} ms per keyframe, local BA after {} of them ({} aborted)\n",
       frame_stats.size(), frame_stats.size() - lost, lost, relocalised, keyframes.size(),
       mapping_stats.culled_keyframes, points.size(), speed.tracking_ms_median.value_or(0.0),
       speed.tracking_ms_mean.value_or(0.0), speed.tracking_ms_p95.value_or(0.0),
       mapping_stats.keyframes > 0
           ? mapping_stats.milliseconds / static_cast<double>(mapping_stats.keyframes)
-          : 0.0);
+          : 0.0,
+      mapping_stats.bundle_adjustments, mapping_stats.aborted_bundle_adjustments);
   if (loop_stats) {
     fmt::print(
         "track: loop closing: {} loops closed; {} database queries ({:.2f} ms each), {} "

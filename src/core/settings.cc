@@ -242,6 +242,7 @@ void ParseTracking(KeyReader& reader, TrackingSettings* tracking) {
   reader.Read("Tracking.denseWeight", &tracking->dense_weight);
   reader.Read("Tracking.depthWeights", &tracking->depth_weights);
   reader.Read("Tracking.depthNoiseScale", &tracking->depth_noise_scale);
+  reader.Read("Tracking.adaptiveDepthNoise", &tracking->adaptive_depth_noise);
 }
 
 void ParseEval(KeyReader& reader, EvalOptions* eval) {

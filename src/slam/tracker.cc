@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "rgbds/core/error.h"
+#include "rgbds/core/logging.h"
 #include "rgbds/slam/orb_matcher.h"
 
 namespace rgbds::slam {
@@ -64,6 +65,7 @@ TrackerOptions TrackerOptions::FromSettings(const Settings& settings) {
   options.dense.level = settings.tracking.dense_level;
   options.dense.weight = settings.tracking.dense_weight;
   options.depth_weights = settings.tracking.depth_weights;
+  options.pose_optimization.adaptive_depth_noise = settings.tracking.adaptive_depth_noise;
   options.dense.noise.constant *= settings.tracking.depth_noise_scale;
   options.dense.noise.quadratic *= settings.tracking.depth_noise_scale;
   return options;
@@ -424,14 +426,19 @@ bool Tracker::TrackReferenceKeyFrame(bool prediction_failed) {
   }
   current_.ClearMatches();
   const int matches = SearchByDescriptors(*reference_keyframe_, 0.7f, &current_);
+  spdlog::debug("frame {}: reference keyframe {}: {} matches", current_.id, reference_keyframe_->id,
+                matches);
   if (matches < 15) return false;
   // Without a motion prior (the motion model failed: a jump, or the first frames) the last pose
   // can be far off, and the optimisation would settle in a wrong minimum: the pose starts from a
   // RANSAC PnP over the matches instead, and only its inliers are kept.
   current_.T_cam_world = last_.T_cam_world;
   constexpr int kMinPnpInliers = 20;
-  if (!PoseFromPnpRansac(kMinPnpInliers) && prediction_failed) return false;
-  return OptimizeAndKeepInliers() >= 10;
+  const bool pnp = PoseFromPnpRansac(kMinPnpInliers);
+  const int inliers = !pnp && prediction_failed ? 0 : OptimizeAndKeepInliers();
+  spdlog::debug("frame {}: reference keyframe: PnP {}, {} inliers", current_.id,
+                pnp ? "found" : "failed", inliers);
+  return inliers >= 10;
 }
 
 bool Tracker::TrackWithMotionModel() {
@@ -448,8 +455,10 @@ bool Tracker::TrackFromPrediction(const Pose& predicted, double radius) {
   current_.T_cam_world = predicted;
   current_.ClearMatches();
   const int matches = SearchByProjection(last_, radius, &current_);
-  if (matches < 20) return false;
-  return OptimizeAndKeepInliers() >= 10;
+  const int inliers = matches < 20 ? 0 : OptimizeAndKeepInliers();
+  spdlog::debug("frame {}: prediction ({:.0f} px window) {} matches, {} inliers", current_.id,
+                radius, matches, inliers);
+  return inliers >= 10;
 }
 
 bool Tracker::TrackThroughDropout() {
@@ -571,6 +580,8 @@ bool Tracker::TrackLocalMap(int* inliers) {
   }
   const bool after_relocalisation =
       current_.id < last_relocalisation_frame_id_ + options_.max_frames_between_keyframes;
+  spdlog::debug("frame {}: local map {} points in view, {} inliers{}", current_.id, in_view.size(),
+                *inliers, after_relocalisation ? " (after relocalisation)" : "");
   if (after_relocalisation && *inliers < options_.min_inliers_after_relocalisation) return false;
   return *inliers >= options_.min_inliers;
 }

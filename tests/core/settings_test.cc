@@ -165,6 +165,26 @@ TEST(Settings, ReadsTheLearningRates) {
   EXPECT_DOUBLE_EQ(gaussian.semantic_lr, 0.004);
 }
 
+TEST(Settings, ReadsTheTrackingKeys) {
+  const Settings defaults = ParseSettings(kOrbSlam3Tum1, "x.yaml");
+  EXPECT_FALSE(defaults.tracking.dense_depth);
+  EXPECT_TRUE(defaults.tracking.depth_weights);
+  EXPECT_TRUE(defaults.tracking.adaptive_depth_noise);
+  const Settings settings = ParseSettings(
+      std::string(kOrbSlam3Tum1) +
+          "Tracking.denseDepth: true\nTracking.denseLevel: 1\nTracking.denseWeight: 0.5\n"
+          "Tracking.depthWeights: false\nTracking.depthNoiseScale: 2.0\n"
+          "Tracking.adaptiveDepthNoise: false\n",
+      "x.yaml");
+  const TrackingSettings& tracking = settings.tracking;
+  EXPECT_TRUE(tracking.dense_depth);
+  EXPECT_EQ(tracking.dense_level, 1);
+  EXPECT_DOUBLE_EQ(tracking.dense_weight, 0.5);
+  EXPECT_FALSE(tracking.depth_weights);
+  EXPECT_DOUBLE_EQ(tracking.depth_noise_scale, 2.0);
+  EXPECT_FALSE(tracking.adaptive_depth_noise);
+}
+
 TEST(Settings, ReadsOrbSlam2StyleKeys) {
   const char* text = R"(%YAML:1.0
 Camera.fx: 535.4

@@ -307,7 +307,7 @@ struct Relocalisation {
 };
 
 // Relocalisation's steps against `map`: database candidates, bag-of-words matches with the best
-// candidate, pose optimisation from its pose.
+// candidate, pose optimisation from its pose with the tracker's depth-aware weights.
 Relocalisation Relocalise(const Map& map, const Frame& query, const features::BagOfWords& bow) {
   const Map::ReadLock lock = map.LockForReading();
   Relocalisation result;
@@ -323,7 +323,11 @@ Relocalisation Relocalise(const Map& map, const Frame& query, const features::Ba
     PoseObservation observation;
     observation.p_world = frame.map_points[i]->p_world;
     observation.pixel = frame.features->undistorted[i].cast<double>();
-    if (frame.features->HasDepth(i)) observation.u_right = frame.features->u_right[i];
+    if (frame.features->HasDepth(i)) {
+      observation.u_right = frame.features->u_right[i];
+      observation.disparity_information =
+          frame.calibration->DisparityInformation(frame.features->depth[i]);
+    }
     observation.information =
         frame.calibration
             ->inverse_level_sigma2[static_cast<std::size_t>(frame.features->keypoints[i].octave)];

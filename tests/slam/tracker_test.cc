@@ -121,6 +121,16 @@ TEST(TrackerOptions, TheInitialisationThresholdIsAtMostHalfTheFeatureBudget) {
   EXPECT_EQ(TrackerOptions::FromSettings(settings).min_initial_points, 100);
 }
 
+TEST(TrackerOptions, TheTrackingKeysReachThePoseOptimisation) {
+  Settings settings;
+  EXPECT_TRUE(TrackerOptions::FromSettings(settings).pose_optimization.adaptive_depth_noise);
+  EXPECT_TRUE(TrackerOptions::FromSettings(settings).depth_weights);
+  settings.tracking.adaptive_depth_noise = false;
+  settings.tracking.depth_weights = false;
+  EXPECT_FALSE(TrackerOptions::FromSettings(settings).pose_optimization.adaptive_depth_noise);
+  EXPECT_FALSE(TrackerOptions::FromSettings(settings).depth_weights);
+}
+
 TEST_F(TrackerEndToEnd, SequentialModeTracksEveryFrameWithinTheAteBound) {
   const std::vector<FrameData> frames = sequence_->Frames(0, test_support::kTrackedFrames);
   const RunResult result = Run(frames);

@@ -167,6 +167,10 @@ struct TrackingSettings {
   // Tracking.depthNoiseScale: multiplies the depth noise model's sigma (Kinect v1 by default:
   // 1.2 mm + 1.9 mm (z - 0.4)^2), for sensors or registrations noisier or cleaner than that.
   double depth_noise_scale = 1.0;
+  // Tracking.adaptiveDepthNoise: per frame, the pose optimisation widens the depth sigmas where
+  // the frame's depths disagree with the map more than the noise model says (colour and depth
+  // taken apart in fast motion), instead of rejecting the matches (PoseOptimizationOptions).
+  bool adaptive_depth_noise = true;
 
   void Check() const;
 };

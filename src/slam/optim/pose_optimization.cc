@@ -1,7 +1,11 @@
 #include "rgbds/slam/optim/pose_optimization.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <memory>
+#include <optional>
+#include <vector>
 
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
@@ -45,6 +49,29 @@ ceres::Solver::Options MakeSolverOptions(int iterations) {
   return solver_options;
 }
 
+// The robust spread (1.4826 median |e|) of the normalised disparity residuals e of the
+// observations whose (u, v) part fits at `pose`, in units of the sensor model's sigma (`scale`
+// is the one the costs were built with); nullopt with fewer than 10 such observations.
+std::optional<double> DisparitySpread(
+    const std::vector<std::unique_ptr<ceres::CostFunction>>& costs,
+    const std::vector<PoseObservation>& observations, double scale, double* const* pose) {
+  constexpr double kChi2TwoDof = 5.991;
+  constexpr std::size_t kMinSamples = 10;
+  std::vector<double> magnitudes;
+  magnitudes.reserve(costs.size());
+  for (std::size_t i = 0; i < costs.size(); ++i) {
+    if (observations[i].disparity_information <= 0.0 || costs[i]->num_residuals() != 3) continue;
+    double residuals[3];
+    if (!costs[i]->Evaluate(pose, residuals, nullptr)) continue;
+    if (residuals[0] * residuals[0] + residuals[1] * residuals[1] > kChi2TwoDof) continue;
+    magnitudes.push_back(std::abs(residuals[2]) * scale);
+  }
+  if (magnitudes.size() < kMinSamples) return std::nullopt;
+  const auto middle = magnitudes.begin() + static_cast<std::ptrdiff_t>(magnitudes.size() / 2);
+  std::nth_element(magnitudes.begin(), middle, magnitudes.end());
+  return 1.4826 * *middle;
+}
+
 }  // namespace
 
 void PoseOptimizationOptions::Check() const {
@@ -80,12 +107,22 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
   }
 
   // The functors are built once and shared by every round's problem (which does not own them).
-  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
-  costs.reserve(observations->size());
+  // `depth_scale` scales the depth sigmas of the depth-weighted ones (adaptive_depth_noise).
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs(observations->size());
+  double depth_scale = 1.0;
+  const auto build_costs = [&](bool only_depth_weighted) {
+    for (std::size_t i = 0; i < observations->size(); ++i) {
+      const PoseObservation& observation = (*observations)[i];
+      if (only_depth_weighted && observation.disparity_information <= 0.0) continue;
+      costs[i] = MakePoseOnlyCost(intrinsics, observation.p_world, observation.pixel,
+                                  observation.u_right, observation.information,
+                                  observation.disparity_information / (depth_scale * depth_scale));
+    }
+  };
+  build_costs(false);
+  bool depth_weighted = false;
   for (const PoseObservation& observation : *observations) {
-    costs.push_back(MakePoseOnlyCost(intrinsics, observation.p_world, observation.pixel,
-                                     observation.u_right, observation.information,
-                                     observation.disparity_information));
+    depth_weighted = depth_weighted || observation.disparity_information > 0.0;
   }
   ceres::HuberLoss huber_mono(options.huber_mono);
   ceres::HuberLoss huber_rgbd(options.huber_rgbd);
@@ -119,6 +156,16 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
     // A fresh problem per round over the preallocated functors: building it costs about 25 us for
     // 500 observations (some 10 % of a round's solve, measured), and it spares the bookkeeping of
     // removing and re-adding residual blocks between rounds.
+    if (options.adaptive_depth_noise && depth_weighted) {
+      const std::optional<double> spread =
+          DisparitySpread(costs, *observations, depth_scale, &pose_block);
+      const double scale = spread ? std::max(1.0, *spread) : depth_scale;
+      if (std::abs(scale - depth_scale) > 0.01 * depth_scale) {
+        depth_scale = scale;
+        build_costs(true);
+        if (round > 0) classify();
+      }
+    }
     ceres::Problem problem(problem_options);
     problem.AddParameterBlock(pose_block, kPoseParameterSize, &manifold);
     const bool robust = round + 1 < options.rounds;
@@ -156,6 +203,7 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
   } else {
     classify();  // the flags must describe the (unchanged) pose, not the caller's guess
   }
+  result.depth_noise_scale = depth_scale;
   for (const PoseObservation& observation : *observations) {
     if (observation.outlier) {
       ++result.outliers;

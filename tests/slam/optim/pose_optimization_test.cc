@@ -121,6 +121,70 @@ TEST(OptimizePose, MixedMonoAndRgbdObservations) {
   EXPECT_LT(testing::RotationErrorDeg(T_cam_world, correspondences.T_cam_world_true), 0.1);
 }
 
+// Depth-weighted observations (disparity sigma 0.1 px, the sensor model's) whose measured
+// disparities are off by Gaussian errors of `spread` times that sigma: 1 is a frame the model
+// fits, 6 one whose depths disagree with the map (colour and depth taken apart in fast motion).
+Correspondences DepthWeightedCorrespondences(double spread, unsigned seed) {
+  Correspondences correspondences = MakeCorrespondences(300, 0.0, true, seed);
+  const RgbdIntrinsics intrinsics = TestIntrinsics();
+  constexpr double kSigma = 0.1;
+  std::mt19937 random(seed + 50);
+  std::normal_distribution<double> error(0.0, spread * kSigma);
+  for (PoseObservation& observation : correspondences.observations) {
+    const double z = (correspondences.T_cam_world_true * observation.p_world).z();
+    observation.u_right = observation.pixel.x() - (intrinsics.bf / z + error(random));
+    observation.disparity_information = 1.0 / (kSigma * kSigma);
+  }
+  return correspondences;
+}
+
+TEST(OptimizePose, AdaptiveDepthNoiseKeepsMatchesWhoseDepthsDisagree) {
+  for (unsigned seed : {21u, 22u}) {
+    Correspondences correspondences = DepthWeightedCorrespondences(6.0, seed);
+    std::mt19937 random(seed);
+    const Pose start = testing::Perturb(correspondences.T_cam_world_true, 0.05, 0.05, random);
+
+    Correspondences fixed = correspondences;
+    Pose T_fixed = start;
+    PoseOptimizationOptions options;
+    options.adaptive_depth_noise = false;
+    const PoseOptimizationResult fixed_result =
+        OptimizePose(TestIntrinsics(), &fixed.observations, &T_fixed, options);
+    EXPECT_LT(fixed_result.inliers, 150) << "the sensor model alone should reject most";
+    EXPECT_EQ(fixed_result.depth_noise_scale, 1.0);
+
+    Pose T_adaptive = start;
+    const PoseOptimizationResult result =
+        OptimizePose(TestIntrinsics(), &correspondences.observations, &T_adaptive);
+    EXPECT_GE(result.inliers, 270);
+    EXPECT_GT(result.depth_noise_scale, 4.5);
+    EXPECT_LT(result.depth_noise_scale, 7.5);
+    EXPECT_LT(testing::CentreError(T_adaptive, correspondences.T_cam_world_true), 0.01);
+    EXPECT_LT(testing::RotationErrorDeg(T_adaptive, correspondences.T_cam_world_true), 0.1);
+  }
+}
+
+TEST(OptimizePose, AdaptiveDepthNoiseLeavesAFrameTheModelFits) {
+  Correspondences correspondences = DepthWeightedCorrespondences(1.0, 31);
+  std::mt19937 random(31);
+  const Pose start = testing::Perturb(correspondences.T_cam_world_true, 0.05, 0.05, random);
+  Correspondences fixed = correspondences;
+  Pose T_fixed = start;
+  PoseOptimizationOptions options;
+  options.adaptive_depth_noise = false;
+  const PoseOptimizationResult fixed_result =
+      OptimizePose(TestIntrinsics(), &fixed.observations, &T_fixed, options);
+
+  Pose T_adaptive = start;
+  const PoseOptimizationResult result =
+      OptimizePose(TestIntrinsics(), &correspondences.observations, &T_adaptive);
+  EXPECT_LT(result.depth_noise_scale, 1.2);
+  EXPECT_GE(result.inliers, 270);
+  EXPECT_NEAR(result.inliers, fixed_result.inliers, 10);
+  EXPECT_LT(testing::CentreError(T_adaptive, correspondences.T_cam_world_true), 0.005);
+  EXPECT_LT(testing::CentreError(T_adaptive, T_fixed), 0.002);
+}
+
 TEST(OptimizePose, FewerThanThreeObservationsLeaveThePoseAndFlagAll) {
   Correspondences correspondences = MakeCorrespondences(2, 0.0, true, 12);
   Pose T_cam_world = Pose::Identity();

@@ -35,6 +35,13 @@ struct PoseOptimizationOptions {
   int iterations_per_round = 10;
   double huber_mono = 2.447651936;  // sqrt(kChi2Mono)
   double huber_rgbd = 2.795513;     // sqrt(kChi2Rgbd)
+  // With depth-aware weights (observations with a disparity information): before each round the
+  // normalised disparity residuals of the observations whose (u, v) fits (2-dof chi-square under
+  // 5.991) give a robust spread s = 1.4826 median |e|; where s > 1 (the frame's depths disagree
+  // with the map more than the sensor model says: colour and depth taken apart in fast motion,
+  // keypoints on depth edges) the depth sigmas of this solve are scaled by s, so that the frame
+  // keeps its matches instead of rejecting them as outliers. Needs 10 such observations.
+  bool adaptive_depth_noise = true;
   void Check() const;
 };
 
@@ -43,6 +50,8 @@ struct PoseOptimizationResult {
   int outliers = 0;  // the rest
   // Points of the dense depth term in its last round (0: no term, or too few associated).
   int dense_correspondences = 0;
+  // The depth sigmas' scale in the last round (adaptive_depth_noise; 1: the sensor model's).
+  double depth_noise_scale = 1.0;
 };
 
 // Refines T_cam_world from 2D-3D (and depth) correspondences with Ceres; `observations` gets the

@@ -42,11 +42,16 @@ endfunction()
 # rgbds_test(NAME SOURCES ... DEPS ...): one GoogleTest executable registered with ctest.
 # Tests find the shared data through RGBDS_SHARED_DATA (skipped with a message when absent).
 function(rgbds_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   rgbds_target_defaults(${name})
   target_compile_definitions(${name} PRIVATE
     RGBDS_SHARED_DATA="${RGBDS_SHARED_DATA}" RGBDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # LABELS (optional) label every test of the executable (tools/sanitize.sh leaves out `long`).
+  if(ARG_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS "${ARG_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
 endfunction()

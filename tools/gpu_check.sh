@@ -67,7 +67,10 @@ else
   benchmark=$build/bench/rgbds_cuda_benchmark
 fi
 
-check gpu_tests "$tests" --gtest_output="xml:$out/gpu_tests.xml"
+# shellcheck source=gtest_run.sh
+source "$root/tools/gtest_run.sh"
+# gtest_run fails a binary whose tests all skipped (no usable GPU): that is not a PASS.
+check gpu_tests gtest_run "$tests" '*' --gtest_output="xml:$out/gpu_tests.xml"
 grep -E '^\[  (PASSED|FAILED)  \]|^\[==========\]|^\[  SKIPPED \] [0-9]+ test|CUDA trainer|CUDA fit' \
   "$out/gpu_tests.log" | sort -u |
   sed 's/^/gpu_tests: /' | tee -a "$summary"

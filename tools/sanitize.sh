@@ -6,7 +6,7 @@
 # tools/test.sh (CI) calls it after the plain suite (RGBDS_SKIP_ASAN=1 skips it there); README
 # "Failure behaviour" lists what it found.
 #
-#   bash tools/sanitize.sh            build, ctest (all but the browser and `long` tests), then each fuzzer
+#   bash tools/sanitize.sh            build, ctest (all but the browser, `long` and `real-data` tests), then each fuzzer
 #   RGBDS_FUZZ_SECONDS=600 bash tools/sanitize.sh    longer fuzzing (default 60 s per target)
 #
 # -O2 (the synthetic renderer's tests ran 1.6x slower at -O1), assertions on (Eigen's index
@@ -59,9 +59,10 @@ export ASAN_OPTIONS="$asan_options:detect_stack_use_after_return=0 $user_asan_op
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1 ${UBSAN_OPTIONS:-}"
 export LSAN_OPTIONS="suppressions=$root/tools/lsan.supp ${LSAN_OPTIONS:-}"
 # The browser tests run Chromium, which is not instrumented; tests labelled `long` (the soft-scene
-# tracking test renders 300 frames: 36 s plain, 330 s under ASan) reach no code the other tests do
-# not and run in the plain suite only. Everything else runs here.
-ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" -LE 'browser|long'
+# tracking test renders 300 frames: 36 s plain, 330 s under ASan; the System's loop and pacing
+# runs, 265 s for the pacing one) and `real-data` (accuracy on the TUM excerpt) reach no code the
+# other tests do not and run in the plain suite only. Everything else runs here.
+ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" -LE 'browser|long|real-data'
 tested=$(date +%s)
 
 ASAN_OPTIONS="$asan_options:detect_stack_use_after_return=1 $user_asan_options" \

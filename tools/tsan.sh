@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds the threaded tests (rgbds_slam_thread_tests: the Tracking, LocalMapping and LoopClosing
-# threads, unit and end to end; rgbds_system_tests: the four-thread System) with ThreadSanitizer
+# threads, unit and end to end; rgbds_gaussian_mapping_thread_tests: the GaussianMapping thread;
+# rgbds_system_tests: the four-thread System) with ThreadSanitizer
 # into ${RGBDS_TSAN_BUILD_DIR:-build-tsan} and runs them; a data race or a lock-order inversion in
 # our code fails the run. tools/test.sh calls it (RGBDS_SKIP_TSAN=1 skips it there). Only those
 # targets are built, so the run stays short.
@@ -25,14 +26,22 @@ cmake "${generator[@]}" -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=RelWithDeb
   -DRGBDS_BUILD_BENCHMARKS=OFF -DRGBDS_WITH_CUDA=OFF -DRGBDS_BUILD_BROWSER_TESTS=OFF \
   -DRGBDS_SANITIZE_BUILD=2 >"$build_dir.configure.log" 2>&1 ||
   { cat "$build_dir.configure.log" >&2; exit 1; }
-cmake --build "$build_dir" -j "$jobs" --target rgbds_slam_thread_tests rgbds_system_tests
+cmake --build "$build_dir" -j "$jobs" --target rgbds_slam_thread_tests \
+  rgbds_gaussian_mapping_thread_tests rgbds_system_tests
 
 # tools/tsan.supp names uninstrumented third-party code only; never our own.
 export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$root/tools/tsan.supp ${TSAN_OPTIONS:-}"
-"$build_dir/tests/slam/rgbds_slam_thread_tests"
-# The System's threaded runs (the Gaussian mapper with one OpenMP thread, so that libgomp's
+
+# shellcheck source=gtest_run.sh
+source "$root/tools/gtest_run.sh"
+run_tests() { gtest_run "$@" || exit 1; }
+
+run_tests "$build_dir/tests/slam/rgbds_slam_thread_tests"
+# Every test of the GaussianMapping thread (its mappers use one OpenMP thread, so that libgomp's
 # uninstrumented synchronisation stays out of the picture).
-"$build_dir/tests/app/rgbds_system_tests" \
-  --gtest_filter='SystemTest.Threaded*:SystemTest.DestroyedWithoutFinish*:SystemTest.FinishIsOnce*'
-echo "tsan: rgbds_slam_thread_tests and the System's threaded tests passed under ThreadSanitizer" \
-  "($(($(date +%s) - start)) s)"
+run_tests "$build_dir/tests/gaussian/rgbds_gaussian_mapping_thread_tests"
+# The System's threaded runs (the Gaussian mapper with one OpenMP thread, as above).
+run_tests "$build_dir/tests/app/rgbds_system_tests" \
+  'SystemTest.Threaded*:SystemTest.DestroyedWithoutFinish*:SystemTest.FinishIsOnce*'
+echo "tsan: the SLAM threads, the GaussianMapping thread and the System's threaded tests passed" \
+  "under ThreadSanitizer ($(($(date +%s) - start)) s)"

@@ -37,6 +37,7 @@ struct MapArguments {
   std::string poses;           // "gt" or a TUM trajectory file
   std::size_t max_frames = 0;  // 0 = every frame
   bool no_semantic = false;
+  bool depth_exr = false;
   std::uint64_t seed = 1;
   int threads = 0;
   int iterations_per_keyframe = -1;  // -1 = Gaussian.iterationsPerKeyframe
@@ -242,6 +243,7 @@ int RunMap(const MapArguments& arguments) {
   }
   Trajectory trajectory;
   Trajectory keyframes;
+  ProgressMeter progress("map", frames);
   for (std::size_t index = 0; index < frames; ++index) {
     if (poses[index]) {
       const Pose& T_world_cam = *poses[index];
@@ -261,11 +263,22 @@ int RunMap(const MapArguments& arguments) {
         mapping.AddKeyframe(static_cast<std::uint32_t>(index), T_world_cam, images);
       }
     }
-    PrintProgress("map", index + 1, frames, ProgressDetails(mapping.stats(), keyframes.size()));
+    progress.Update(index + 1, ProgressDetails(mapping.stats(), keyframes.size()));
   }
   fmt::print(stderr, "map: final refinement, {} iterations over {} keyframes\n", final_iterations,
              keyframes.size());
-  mapping.Finish(final_iterations);
+  // The refinement runs on the mapping thread while Finish() waits: its progress is polled.
+  ProgressMeter refine("refine", static_cast<std::size_t>(std::max(final_iterations, 0)),
+                       "iteration");
+  const long long refine_base = mapping.stats().iterations;
+  WithProgressPolling(
+      [&] { mapping.Finish(final_iterations); },
+      [&] {
+        const GaussianMapperStats now = mapping.stats();
+        const long long done =
+            std::clamp<long long>(now.iterations - refine_base, 0, final_iterations);
+        refine.Update(static_cast<std::size_t>(done), ProgressDetails(now, keyframes.size()));
+      });
   const GaussianMapperStats stats = mapping.stats();
   RemoveEarlierRenders(renders_dir);
 
@@ -283,12 +296,14 @@ int RunMap(const MapArguments& arguments) {
       keyframe_frames.emplace_back(keyframe.id, keyframe.id);
     }
     RenderOutput output;
+    ProgressMeter render_progress("render", render_frames.size());
     for (const std::size_t index : render_frames) {
       final_map.Render(dataset->camera(), *poses[index], &output);
       final_map.ApplyNearestExposure(keyframe_frames, index, &output);
-      WriteRenderedFrame(renders_dir, index, output, effective_settings.rgbd.depth_map_factor);
+      WriteRenderedFrame(renders_dir, index, output, effective_settings.rgbd.depth_map_factor,
+                         RenderedFiles{arguments.depth_exr, use_semantic});
       ++rendered;
-      PrintProgress("render", rendered, render_frames.size());
+      render_progress.Update(rendered);
     }
   });
   WriteTumTrajectory(out_dir / "trajectory.txt", trajectory);
@@ -297,9 +312,10 @@ int RunMap(const MapArguments& arguments) {
   WriteTiming(out_dir / "timing.json", stats, trajectory.size(), SecondsSince(start),
               peak_memory_mb, mapper_options.exposure.mode);
   fmt::print(
-      "map: wrote gaussians.ply, gaussians_semantic.ply, trajectory.txt, keyframes.txt, "
-      "timing.json and {} rendered frame{} to {}\n",
-      rendered, rendered == 1 ? "" : "s", out_dir.string());
+      "map: wrote gaussians.ply, {}trajectory.txt, keyframes.txt, timing.json and {} rendered "
+      "frame{} to {} ({:.0f} MB)\n",
+      use_semantic ? "gaussians_semantic.ply, " : "", rendered, rendered == 1 ? "" : "s",
+      out_dir.string(), FolderMegabytes(out_dir));
 
   if (evaluation_options) {
     EvaluateAndPrint(RunFolder::Read(out_dir), *dataset, *evaluation_options);
@@ -352,6 +368,9 @@ Action RegisterMapCommand(CLI::App& app) {
   command->add_option("--max-frames", arguments->max_frames, "Map the first N frames (0 = all)")
       ->capture_default_str();
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
+  command->add_flag("--depth-exr", arguments->depth_exr,
+                    "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
+                    "at 640x480); the 16-bit depth_N.png is always written");
   command->add_option("--seed", arguments->seed, "Mapper seed (keyframe sampling, splits)")
       ->capture_default_str();
   AddDeviceOption(*command, &arguments->device);

@@ -27,6 +27,7 @@ struct RenderArguments {
   int pyramid_level = 0;
   int every = 1;
   int threads = 0;
+  bool depth_exr = false;
 };
 
 // --map is a 3DGS PLY file, a map database folder (a run's map/: its gaussians.bin, after the
@@ -91,13 +92,15 @@ int RunRender(const RenderArguments& arguments) {
   RenderOutput output;
   const std::size_t every = static_cast<std::size_t>(arguments.every);
   const std::size_t frames = (trajectory.size() + every - 1) / every;
+  ProgressMeter progress("render", frames);
   std::size_t rendered = 0;
   for (std::size_t pose_index = 0; pose_index < trajectory.size(); pose_index += every) {
     view.T_cam_world = trajectory[pose_index].T_world_cam.inverse();
     rasterizer->Forward(model, view, &output);
-    WriteRenderedFrame(out_dir, pose_index, output, settings.rgbd.depth_map_factor);
+    WriteRenderedFrame(out_dir, pose_index, output, settings.rgbd.depth_map_factor,
+                       RenderedFiles{arguments.depth_exr, /*semantic=*/true});
     ++rendered;
-    PrintProgress("render", rendered, frames);
+    progress.Update(rendered);
   }
   fmt::print("render: wrote {} frame{} of {}x{} ({} Gaussians from {}) to {}\n", rendered,
              rendered == 1 ? "" : "s", view.camera.width(), view.camera.height(), model.size(),
@@ -111,7 +114,8 @@ Action RegisterRenderCommand(CLI::App& app) {
   CLI::App* command = app.add_subcommand(
       "render",
       "Render a Gaussian map at the poses of a trajectory: rgb_N.png, depth_N.png (16-bit, "
-      "RGBD.DepthMapFactor per metre), depth_N.exr (float metres) and semantic_N.png, N the pose "
+      "RGBD.DepthMapFactor per metre), with --depth-exr depth_N.exr (float metres), and "
+      "semantic_N.png, N the pose "
       "index. Depth is the alpha-normalised expected depth where the accumulated alpha exceeds "
       "0.5, else 0");
   auto arguments = std::make_shared<RenderArguments>();
@@ -137,6 +141,8 @@ Action RegisterRenderCommand(CLI::App& app) {
   command->add_option("--every", arguments->every, "Render every N-th pose")
       ->check(CLI::Range(1, std::numeric_limits<int>::max()))
       ->capture_default_str();
+  command->add_flag("--depth-exr", arguments->depth_exr,
+                    "Also write each depth as float32 metres (depth_N.exr)");
   command->add_option("--threads", arguments->threads, "Rasterizer threads (0 = all cores)")
       ->check(CLI::Range(0, std::numeric_limits<int>::max()))
       ->capture_default_str();

@@ -44,6 +44,7 @@ struct RunArguments {
   std::string out_dir;
   std::size_t max_frames = 0;
   bool no_semantic = false;
+  bool depth_exr = false;
   bool realtime = false;
   std::uint64_t seed = 1;
   std::string device = "auto";
@@ -170,29 +171,29 @@ class RunProgress {
       const std::string details =
           fmt::format("{}  {:.1f} FPS  {}", slam::TrackingStateName(status.state), fps, mapping);
       const std::size_t done = std::min(status.frames_tracked, frames_);
-      if (done != last_printed_) PrintProgress("run", done, frames_, details);
-      last_printed_ = done;
+      if (!tracking_progress_) tracking_progress_.emplace("run", frames_);
+      tracking_progress_->Update(done, details);
       line = fmt::format("run: frame {}/{}  {}", status.frames_tracked, frames_, details);
       const std::size_t tenth = frames_ > 0 ? (status.frames_tracked * 10) / frames_ : 10;
       if (tenth == last_logged_tenth_) line.clear();
       last_logged_tenth_ = tenth;
     } else if (status.gaussian.keyframes < status.gaussian_keyframes_sent) {
       const std::string label = "map keyframes";
-      if (status.gaussian.keyframes != last_printed_) {
-        PrintProgress(label.c_str(), status.gaussian.keyframes, status.gaussian_keyframes_sent,
-                      mapping);
+      if (!keyframe_progress_) {
+        keyframe_progress_.emplace(label, status.gaussian_keyframes_sent, "keyframe");
       }
-      last_printed_ = status.gaussian.keyframes;
+      keyframe_progress_->Update(status.gaussian.keyframes, mapping);
       line = fmt::format("{} {}/{}  {}", label, status.gaussian.keyframes,
                          status.gaussian_keyframes_sent, mapping);
     } else {
       if (refine_base_ < 0) refine_base_ = status.gaussian.iterations;
       const auto done = static_cast<std::size_t>(
           std::min<long long>(status.gaussian.iterations - refine_base_, final_iterations_));
-      if (done != last_printed_) {
-        PrintProgress("refine", done, static_cast<std::size_t>(final_iterations_), mapping);
+      if (!refine_progress_) {
+        refine_progress_.emplace("refine", static_cast<std::size_t>(final_iterations_),
+                                 "iteration");
       }
-      last_printed_ = done;
+      refine_progress_->Update(done, mapping);
       line = fmt::format("refine: iteration {}/{}  {}", done, final_iterations_, mapping);
     }
     if (finishing && !force_sample && now - last_logged_seconds_ < 10.0) line.clear();
@@ -214,7 +215,7 @@ class RunProgress {
   double tracking_start_ = -1.0;
   long long refine_base_ = -1;
   double last_logged_seconds_ = 0.0;
-  std::size_t last_printed_ = std::numeric_limits<std::size_t>::max();
+  std::optional<ProgressMeter> tracking_progress_, keyframe_progress_, refine_progress_;
   std::size_t last_logged_tenth_ = std::numeric_limits<std::size_t>::max();
 };
 
@@ -515,13 +516,15 @@ int RunRun(const RunArguments& arguments) {
       std::size_t to_render = 0;
       for (const auto& [index, pose] : poses) to_render += index % arguments.render_every == 0;
       RenderOutput output;
+      ProgressMeter render_progress("render", to_render);
       for (const auto& [index, T_world_cam] : poses) {
         if (index % arguments.render_every != 0) continue;
         map.Render(dataset->camera(), T_world_cam, &output);
         // Shown with the exposure of the keyframe nearest in time (never fitted to this frame).
         map.ApplyNearestExposure(keyframe_frames, index, &output);
-        WriteRenderedFrame(renders_dir, index, output, effective.rgbd.depth_map_factor);
-        PrintProgress("render", ++rendered, to_render);
+        WriteRenderedFrame(renders_dir, index, output, effective.rgbd.depth_map_factor,
+                           RenderedFiles{arguments.depth_exr, options.gaussian.loss.use_semantic});
+        render_progress.Update(++rendered);
       }
     });
     if (snapshot) {
@@ -613,9 +616,11 @@ int RunRun(const RunArguments& arguments) {
   log.Write(summary);
   fmt::print(
       "run: wrote trajectory.txt, keyframes.txt, points.ply, {}map/, {} renders, "
-      "timing.json, tracking_stats.csv and run.log to {}\n",
-      system.has_gaussian_map() ? "gaussians.ply, gaussians_semantic.ply, " : "", rendered,
-      out_dir.string());
+      "timing.json, tracking_stats.csv and run.log to {} ({:.0f} MB)\n",
+      !system.has_gaussian_map()           ? ""
+      : options.gaussian.loss.use_semantic ? "gaussians.ply, gaussians_semantic.ply, "
+                                           : "gaussians.ply, ",
+      rendered, out_dir.string(), FolderMegabytes(out_dir));
 
   if (evaluation_options) {
     const nlohmann::json status = {{"interrupted", interrupted},
@@ -670,6 +675,9 @@ Action RegisterRunCommand(CLI::App& app) {
   command->add_option("--max-frames", arguments->max_frames, "Run on the first N frames (0 = all)")
       ->capture_default_str();
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
+  command->add_flag("--depth-exr", arguments->depth_exr,
+                    "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
+                    "at 640x480); the 16-bit depth_N.png is always written");
   command->add_flag("--realtime", arguments->realtime,
                     "Feed frames at the camera's rate (their timestamps), dropping those that "
                     "arrive while tracking is behind; reports what tracking and mapping kept up "

@@ -32,9 +32,11 @@ Action RegisterSynthCommand(CLI::App& app) {
       ->capture_default_str();
   command->add_flag("--noise", options->noise, "Kinect-like depth noise and holes, image noise");
   return [out_dir, options]() {
+    std::optional<ProgressMeter> progress;
     const SyntheticStats stats =
-        GenerateSyntheticSequence(*out_dir, *options, [](int done, int total) {
-          PrintProgress("synth", static_cast<std::size_t>(done), static_cast<std::size_t>(total));
+        GenerateSyntheticSequence(*out_dir, *options, [&progress](int done, int total) {
+          if (!progress) progress.emplace("synth", static_cast<std::size_t>(total));
+          progress->Update(static_cast<std::size_t>(done));
         });
     fmt::print("synth: wrote {} frames of {}x{} to {} in {:.1f} s ({:.2f} frames/s)\n",
                stats.frames, options->width, options->height, *out_dir, stats.seconds,

@@ -82,13 +82,14 @@ int RunTrack(const TrackArguments& arguments) {
   slam::LocalMappingStats mapping_stats;
   std::size_t tracked = 0;
   std::size_t keyframes_made = 0;
+  ProgressMeter meter("track", frames);
   auto progress = [&](const slam::FrameTrackingStats& stats, std::size_t done) {
     tracked += stats.state == slam::TrackingState::kOk ? 1 : 0;
     keyframes_made += stats.keyframe ? 1 : 0;
-    PrintProgress("track", done, frames,
-                  fmt::format("{}  keyframes {}  features {}  matches {}  {:.1f} ms",
-                              slam::TrackingStateName(stats.state), keyframes_made, stats.features,
-                              stats.matches, stats.extraction_ms + stats.tracking_ms));
+    meter.Update(done,
+                 fmt::format("{}  keyframes {}  features {}  matches {}  {:.1f} ms",
+                             slam::TrackingStateName(stats.state), keyframes_made, stats.features,
+                             stats.matches, stats.extraction_ms + stats.tracking_ms));
   };
   std::unique_ptr<slam::Tracker> tracker;
   if (arguments.sequential) {

@@ -113,14 +113,14 @@ int RunTrain(const TrainArguments& arguments) {
   std::vector<cv::Mat> descriptors(images.size());
   std::vector<cv::KeyPoint> keypoints;
   std::size_t descriptor_count = 0;
+  ProgressMeter progress("vocab train", images.size(), "image");
   for (std::size_t i = 0; i < images.size(); ++i) {
     const cv::Mat gray = cv::imread(images[i].string(), cv::IMREAD_GRAYSCALE);
     RGBDS_CHECK(!gray.empty(), "{}: cannot read the image (missing, or not a PNG/JPEG)",
                 images[i].string());
     extractor.Extract(gray, &keypoints, &descriptors[i]);
     descriptor_count += static_cast<std::size_t>(descriptors[i].rows);
-    PrintProgress("vocab train", i + 1, images.size(),
-                  fmt::format("descriptors {}", descriptor_count));
+    progress.Update(i + 1, fmt::format("descriptors {}", descriptor_count));
   }
   const double extraction_seconds = SecondsSince(extraction_start);
 

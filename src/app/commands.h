@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <cstddef>
 #include <filesystem>
 #include <functional>
@@ -41,11 +42,34 @@ Action RegisterViewCommand(CLI::App& app);
 // `vocab train` / `vocab info`: one action that runs whichever of the two was chosen.
 Action RegisterVocabCommand(CLI::App& app);
 
-// Progress of a long command on stderr: a live "label: frame done/total" counter on a terminal,
-// one line per tenth of the work when stderr is a log (CI, batch scripts). `details` (figures
-// such as "keyframes 3  loss 0.12") follow the counter on the same line.
-void PrintProgress(const char* label, std::size_t done, std::size_t total,
-                   const std::string& details = "");
+// Progress of a long phase on stderr: a live "label: unit done/total  details  ~1m20s left"
+// counter on a terminal, one line per tenth of the work when stderr is a log (CI, batch
+// scripts). `details` (figures such as "keyframes 3  loss 0.12") follow the counter; the time
+// left assumes the rate so far, and the last line says how long the phase took.
+class ProgressMeter {
+ public:
+  ProgressMeter(std::string label, std::size_t total, std::string unit = "frame");
+  // Prints when `done` changed (and, on a log, when it entered another tenth).
+  void Update(std::size_t done, const std::string& details = "");
+
+ private:
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  std::string label_;
+  std::string unit_;
+  std::size_t total_;
+  std::chrono::steady_clock::time_point start_;
+  std::size_t last_done_ = kNone;
+};
+// The pieces of a progress line (tested): "45s", "3m07s", "2h05m"; the time left at the rate so
+// far (none before the first unit is done); the whole line.
+std::string FormatDuration(double seconds);
+// Runs `work` on the calling thread while another thread calls `poll` every `interval`, and
+// once more after `work` returned (not after it threw): for progress of a blocking call.
+void WithProgressPolling(const std::function<void()>& work, const std::function<void()>& poll,
+                         std::chrono::milliseconds interval = std::chrono::milliseconds(500));
+std::optional<double> SecondsLeft(double elapsed_seconds, std::size_t done, std::size_t total);
+std::string ProgressLine(const std::string& label, const std::string& unit, std::size_t done,
+                         std::size_t total, const std::string& details, double elapsed_seconds);
 
 // Dataset selection shared by the commands that read a sequence: --dataset, --config, --layout.
 struct DatasetArguments {
@@ -105,6 +129,8 @@ nlohmann::json EvaluateAndPrint(const RunFolder& run, const Dataset& dataset,
 // tracking_stats.csv: one line per tracked frame (state, features, matches, times).
 void WriteFrameStatistics(const std::filesystem::path& path,
                           const std::vector<slam::FrameTrackingStats>& frames);
+// The size of every regular file under `folder`, in MB (10^6 bytes); unreadable entries count 0.
+double FolderMegabytes(const std::filesystem::path& folder);
 // The sparse map as a binary PLY point cloud (x y z and the number of observing keyframes).
 void WritePointCloud(const std::filesystem::path& path,
                      const std::vector<std::shared_ptr<slam::MapPoint>>& points);

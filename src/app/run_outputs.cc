@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <system_error>
 #include <vector>
 
 #include <fmt/format.h>
@@ -105,6 +107,20 @@ void WriteFrameStatistics(const std::filesystem::path& path,
                           stats.extraction_ms + stats.tracking_ms, stats.dense_points);
     }
   });
+}
+
+double FolderMegabytes(const std::filesystem::path& folder) {
+  std::error_code error;
+  std::uintmax_t bytes = 0;
+  for (auto it = std::filesystem::recursive_directory_iterator(folder, error);
+       !error && it != std::filesystem::recursive_directory_iterator(); it.increment(error)) {
+    std::error_code size_error;
+    if (it->is_regular_file(size_error)) {
+      const std::uintmax_t size = it->file_size(size_error);
+      if (!size_error) bytes += size;
+    }
+  }
+  return static_cast<double>(bytes) / 1e6;
 }
 
 // The sparse map as a PLY point cloud (x y z and the number of observing keyframes).

@@ -60,6 +60,9 @@ class System::KeyFrameTap : public slam::KeyFrameSink {
   void InterruptBundleAdjustment() override {
     if (downstream_ != nullptr) downstream_->InterruptBundleAdjustment();
   }
+  void KeyFramesMoved(const std::vector<slam::KeyFramePoseUpdate>& updates) override {
+    system_->ForwardPoseUpdates(updates);
+  }
   void InsertKeyFrame(slam::KeyFrame* keyframe) override {
     system_->OnKeyFrame(keyframe);
     if (downstream_ != nullptr) {

@@ -490,7 +490,12 @@ void GaussianMapper::Export(const std::filesystem::path& folder) const {
               folder.string(), error ? error.message() : "a file of that name exists");
   SyncToHost();
   WriteGaussianPly(folder / "gaussians.ply", model_);
-  WriteSemanticGaussianPly(folder / "gaussians_semantic.ply", model_);
+  const std::filesystem::path semantic = folder / "gaussians_semantic.ply";
+  if (options_.loss.use_semantic) {
+    WriteSemanticGaussianPly(semantic, model_);
+  } else {
+    std::filesystem::remove(semantic, error);  // an earlier run's, no longer this map's
+  }
 }
 
 GaussianMapperStats GaussianMapper::stats() const {

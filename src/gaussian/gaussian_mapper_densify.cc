@@ -38,7 +38,13 @@ void CopyGaussian(GaussianModel& model, std::size_t from, std::size_t to) {
 
 }  // namespace
 
-void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
+namespace mapper_internal {
+
+void AccumulateViewSpaceGradients(const GaussianModel& model, const GaussianGradients& gradients,
+                                  const RenderView& view, long long iteration, int threads,
+                                  std::vector<float>* gradient_sum,
+                                  std::vector<std::uint32_t>* visible_count,
+                                  std::vector<long long>* last_visible) {
   // View-space gradient in 3DGS's units: the gradient with respect to the projected mean in
   // normalised device coordinates, |dL/du| W/2 and |dL/dv| H/2. The rasterizer gives dL/d mu in
   // world coordinates; its component parallel to the image plane, times z / f, is the pixel
@@ -51,38 +57,50 @@ void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
   const float inverse_fy = 1.0f / static_cast<float>(view.camera.fy());
   // The rows Backward() listed, every row where a back-end lists none (a row out of view has a
   // zero gradient and is skipped below anyway).
-  const bool every_row = gradients_.all_rows;
+  const bool every_row = gradients.all_rows;
   const std::ptrdiff_t count =
-      static_cast<std::ptrdiff_t>(every_row ? model_.size() : gradients_.rows.size());
-  // Contributions are counted for the listed rows only (with every row listed, a row out of view
-  // would count as a view it contributed nothing to), in full-resolution pixels.
-  const bool contributions = gradients_.has_contribution && !every_row;
-  const float pixel_scale =
-      static_cast<float>(camera_.width()) / static_cast<float>(view.camera.width());
-  const float contribution_scale = pixel_scale * pixel_scale;
-  const int team = options_.threads > 0 ? options_.threads : omp_get_max_threads();
+      static_cast<std::ptrdiff_t>(every_row ? model.size() : gradients.rows.size());
+  float* const sums = gradient_sum->data();
+  std::uint32_t* const views = visible_count->data();
+  long long* const stamps = last_visible->data();
+  const int team = threads > 0 ? threads : omp_get_max_threads();
 #pragma omp parallel for num_threads(team) schedule(static) if (count > 16384)
   for (std::ptrdiff_t k = 0; k < count; ++k) {
     const std::size_t i =
-        every_row ? static_cast<std::size_t>(k) : gradients_.rows[static_cast<std::size_t>(k)];
-    if (contributions) {
+        every_row ? static_cast<std::size_t>(k) : gradients.rows[static_cast<std::size_t>(k)];
+    // A Gaussian that composited anywhere has a non-zero opacity gradient.
+    if (gradients.opacity_logit[i] == 0.0f) continue;
+    const Eigen::Vector3f p(model.position_x[i], model.position_y[i], model.position_z[i]);
+    const float z = (rotation.row(2).dot(p)) + translation.z();
+    const Eigen::Vector3f g_world(gradients.position_x[i], gradients.position_y[i],
+                                  gradients.position_z[i]);
+    const Eigen::Vector3f g_cam = rotation * g_world;
+    const float gu = g_cam.x() * z * inverse_fx * half_width;
+    const float gv = g_cam.y() * z * inverse_fy * half_height;
+    sums[i] += std::sqrt(gu * gu + gv * gv);
+    ++views[i];
+    stamps[i] = iteration;
+  }
+}
+
+}  // namespace mapper_internal
+
+void GaussianMapper::AccumulateDensifyStatistics(const RenderView& view) {
+  // Contributions are counted for the listed rows only (with every row listed, a row out of view
+  // would count as a view it contributed nothing to), in full-resolution pixels.
+  if (gradients_.has_contribution && !gradients_.all_rows) {
+    const float pixel_scale =
+        static_cast<float>(camera_.width()) / static_cast<float>(view.camera.width());
+    const float contribution_scale = pixel_scale * pixel_scale;
+    for (const std::uint32_t i : gradients_.rows) {
       contribution_max_[i] =
           std::max(contribution_max_[i], contribution_scale * gradients_.contribution[i]);
       ++contribution_views_[i];
     }
-    // A Gaussian that composited anywhere has a non-zero opacity gradient.
-    if (gradients_.opacity_logit[i] == 0.0f) continue;
-    const Eigen::Vector3f p(model_.position_x[i], model_.position_y[i], model_.position_z[i]);
-    const float z = (rotation.row(2).dot(p)) + translation.z();
-    const Eigen::Vector3f g_world(gradients_.position_x[i], gradients_.position_y[i],
-                                  gradients_.position_z[i]);
-    const Eigen::Vector3f g_cam = rotation * g_world;
-    const float gu = g_cam.x() * z * inverse_fx * half_width;
-    const float gv = g_cam.y() * z * inverse_fy * half_height;
-    gradient_sum_[i] += std::sqrt(gu * gu + gv * gv);
-    ++visible_count_[i];
-    last_visible_[i] = iterations_;
   }
+  mapper_internal::AccumulateViewSpaceGradients(model_, gradients_, view, iterations_,
+                                                options_.threads, &gradient_sum_, &visible_count_,
+                                                &last_visible_);
 }
 
 void GaussianMapper::DensifyAndPrune() {

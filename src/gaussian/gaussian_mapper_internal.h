@@ -4,9 +4,12 @@
 
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 #include "rgbds/core/error.h"
 #include "rgbds/core/pose.h"
+#include "rgbds/gaussian/gaussian_model.h"
+#include "rgbds/gaussian/rasterizer.h"
 
 namespace rgbds::mapper_internal {
 
@@ -23,5 +26,16 @@ inline void CheckKeyframePose(const Pose& T_world_cam, const char* which, std::u
       which, id, error, T_world_cam.translation().x(), T_world_cam.translation().y(),
       T_world_cam.translation().z());
 }
+
+// The densification statistics of one training view (GaussianMapper::AccumulateDensifyStatistics;
+// the CUDA back-end's kernel is tested against this function): every row of `gradients` (the
+// listed ones, or all with all_rows) that composited in the view (a non-zero opacity gradient)
+// adds its view-space gradient norm in 3DGS's units to `gradient_sum`, one to `visible_count`
+// and stamps `last_visible` with `iteration`. `threads`: OpenMP threads (0: OpenMP's default).
+void AccumulateViewSpaceGradients(const GaussianModel& model, const GaussianGradients& gradients,
+                                  const RenderView& view, long long iteration, int threads,
+                                  std::vector<float>* gradient_sum,
+                                  std::vector<std::uint32_t>* visible_count,
+                                  std::vector<long long>* last_visible);
 
 }  // namespace rgbds::mapper_internal

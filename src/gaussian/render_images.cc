@@ -49,13 +49,15 @@ cv::Mat ToRgb8(const FloatImage& planar_rgb) {
 }
 
 void WriteRenderedFrame(const std::filesystem::path& folder, std::size_t index,
-                        const RenderOutput& output, double depth_factor) {
+                        const RenderOutput& output, double depth_factor,
+                        const RenderedFiles& files) {
   const std::string suffix = fmt::format("_{}", index);
   const cv::Mat depth = NormalisedDepthMetres(output);
   WriteRgbImage(folder / ("rgb" + suffix + ".png"), ToRgb8(output.rgb));
   WriteDepthImage(folder / ("depth" + suffix + ".png"), depth, depth_factor);
-  WriteFloatExr(folder / ("depth" + suffix + ".exr"), depth);
-  WriteRgbImage(folder / ("semantic" + suffix + ".png"), ToRgb8(output.semantic));
+  if (files.depth_exr) WriteFloatExr(folder / ("depth" + suffix + ".exr"), depth);
+  if (files.semantic)
+    WriteRgbImage(folder / ("semantic" + suffix + ".png"), ToRgb8(output.semantic));
 }
 
 }  // namespace rgbds

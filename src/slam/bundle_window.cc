@@ -7,8 +7,6 @@
 
 namespace rgbds::slam {
 
-namespace {
-
 // Culled keyframes keep their pose relative to their parent: when a correction moved the good
 // ancestor one hangs from, it moved too (those whose pose is followed, Map::FollowPose, have
 // Gaussians that must follow).
@@ -23,8 +21,6 @@ void AppendCulledFollowers(const Map& map, std::vector<KeyFramePoseUpdate>* upda
     updates->push_back({culled->id, map.KeyFramePose(culled).inverse()});
   }
 }
-
-}  // namespace
 
 BundleWindow MakeBundleWindow(const Map& map, const std::vector<KeyFrame*>& free_keyframes,
                               const std::vector<KeyFrame*>& fixed_keyframes,

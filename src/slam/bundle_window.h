@@ -21,6 +21,10 @@ struct BundleWindow {
 // Builds the problem: `free_keyframes` optimised (except the map's first keyframe, which holds
 // the gauge), `fixed_keyframes` held, every observation of `points` by either kind. The caller
 // holds the map's read lock.
+// Adds to `updates` (the keyframes a correction moved) the followed culled keyframes
+// (Map::FollowPose) that hang from one of them: their pose is relative to that ancestor.
+void AppendCulledFollowers(const Map& map, std::vector<KeyFramePoseUpdate>* updates);
+
 BundleWindow MakeBundleWindow(const Map& map, const std::vector<KeyFrame*>& free_keyframes,
                               const std::vector<KeyFrame*>& fixed_keyframes,
                               std::vector<std::shared_ptr<MapPoint>> points);

@@ -11,6 +11,7 @@
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "bundle_window.h"
 #include "rgbds/core/error.h"
 #include "rgbds/core/logging.h"
 #include "rgbds/slam/orb_matcher.h"
@@ -733,6 +734,7 @@ bool Tracker::MovedFarFromLastKeyFrame() const {
 
 void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record) {
   KeyFrame* keyframe = nullptr;
+  std::vector<KeyFramePoseUpdate> drift_moves;
   {
     Map::WriteLock lock = map_->LockForWriting();
     // The map may have been corrected since the frame was tracked.
@@ -768,8 +770,9 @@ void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record)
       }
     }
     map_->UpdateConnections(keyframe, lock);
-    if (options_.drift_degrees_per_keyframe != 0.0) InjectDrift(keyframe, lock);
+    if (options_.drift_degrees_per_keyframe != 0.0) drift_moves = InjectDrift(keyframe, lock);
   }
+  if (!drift_moves.empty()) sink_->KeyFramesMoved(drift_moves);
   reference_keyframe_ = keyframe;
   current_.reference_keyframe = keyframe;
   last_keyframe_ = keyframe;
@@ -780,7 +783,7 @@ void Tracker::CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record)
   HandToSink(keyframe);
 }
 
-void Tracker::InjectDrift(KeyFrame* newest, const Map::WriteLock& lock) {
+std::vector<KeyFramePoseUpdate> Tracker::InjectDrift(KeyFrame* newest, const Map::WriteLock& lock) {
   const std::int64_t first_moved = newest->id - 2 * options_.odometry_horizon_keyframes + 1;
   const Pose T_world_cam = newest->T_world_cam();
   const Eigen::Vector3d axis = T_world_cam.rotation() * Eigen::Vector3d::UnitY();
@@ -789,15 +792,20 @@ void Tracker::InjectDrift(KeyFrame* newest, const Map::WriteLock& lock) {
   Pose C = Pose::Identity();
   C.linear() = Eigen::AngleAxisd(angle, axis).toRotationMatrix();
   C.translation() = T_world_cam.translation() - C.linear() * T_world_cam.translation();
+  std::vector<KeyFramePoseUpdate> moved;
   for (KeyFrame* keyframe : map_->KeyFrames()) {
-    if (keyframe->id >= first_moved) keyframe->T_cam_world = keyframe->T_cam_world * C.inverse();
+    if (keyframe->id < first_moved) continue;
+    keyframe->T_cam_world = keyframe->T_cam_world * C.inverse();
+    if (keyframe != newest) moved.push_back({keyframe->id, keyframe->T_cam_world.inverse()});
   }
+  AppendCulledFollowers(*map_, &moved);
   for (const auto& point : map_->MapPoints()) {
     if (point->first_keyframe_id < first_moved) continue;
     point->p_world = C * point->p_world;
     map_->UpdatePointGeometry(point.get(), lock);
   }
   current_.T_cam_world = *current_.T_cam_world * C.inverse();
+  return moved;
 }
 
 void Tracker::HandToSink(KeyFrame* keyframe) {

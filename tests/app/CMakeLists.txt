@@ -4,12 +4,31 @@ add_test(NAME cli_end_to_end
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:rgbds_slam>
                  ${CMAKE_CURRENT_BINARY_DIR}/cli_test_work)
 set_tests_properties(cli_end_to_end PROPERTIES TIMEOUT 300)
+# The shell tests' numeric checks refuse empty and non-numeric values.
+add_test(NAME shell_number_checks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/numbers_test.sh)
+# tools/gtest_run.sh (tsan.sh, gpu_check.sh) fails an empty filter and an all-skipped binary.
+add_test(NAME gtest_run_checks
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/gtest_run_test.sh ${PROJECT_SOURCE_DIR}
+                 $<TARGET_FILE:rgbds_core_tests> "Settings.ReadsTheTrackingKeys")
 
 # The full system (the four threads over one map database) on the synthetic loop.
 rgbds_test(rgbds_system_tests
   SOURCES system_test.cc map_store_test.cc
   DEPS rgbds_system rgbds_synth rgbds_eval rgbds_io)
 target_include_directories(rgbds_system_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/slam)
+# Its longer runs (a loop closed in the Gaussian map, the offline pace): label `long`.
+rgbds_test(rgbds_system_long_tests
+  SOURCES system_long_test.cc
+  DEPS rgbds_system rgbds_synth rgbds_eval rgbds_io
+  LABELS long)
+target_include_directories(rgbds_system_long_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/slam)
+
+# The command line's progress line (src/app/progress.cc, compiled in: it belongs to the
+# executable, not to a library).
+rgbds_test(rgbds_progress_tests
+  SOURCES progress_test.cc ${PROJECT_SOURCE_DIR}/src/app/progress.cc
+  DEPS rgbds_system rgbds_eval CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_include_directories(rgbds_progress_tests PRIVATE ${PROJECT_SOURCE_DIR}/src/app)
 
 # `rgbds_slam run` end to end: the run folder, render --map, --load-map, a corrupted map, SIGINT.
 add_test(NAME run_end_to_end

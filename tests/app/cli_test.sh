@@ -9,6 +9,8 @@ failures=0
 
 # shellcheck source=cli_checks.sh
 source "$(dirname "$0")/cli_checks.sh"
+# shellcheck source=numbers.sh
+source "$(dirname "$0")/numbers.sh"
 
 data=$work/synth
 "$binary" synth --out "$data" --frames 12 --width 160 --height 120 --seed 3 >"$work/synth.txt" ||
@@ -33,7 +35,7 @@ cp "$data/groundtruth.txt" "$run/trajectory.txt"
 grep -q '"associated_poses": 12' "$run/metrics.json" || fail "eval: not all poses associated"
 grep -Eq '"rmse": [0-9.e-]+' "$run/metrics.json" || fail "eval: no rmse"
 rmse=$(grep -A8 '"ate_cm"' "$run/metrics.json" | grep '"rmse"' | sed 's/.*: \([0-9.e-]*\).*/\1/')
-awk -v value="$rmse" 'BEGIN { exit !(value < 1e-6) }' || fail "eval: ATE of ground truth vs itself is $rmse cm"
+number_satisfies "$rmse" 'x < 1e-6' || fail "eval: ATE of ground truth vs itself is $rmse cm"
 
 # render: a hand-written ascii 3DGS PLY (a red Gaussian 2 m ahead of the first camera of the
 # synthetic sequence) rendered at two poses of its trajectory.
@@ -49,7 +51,7 @@ centre=$(awk -v tx="$tx" -v ty="$ty" -v tz="$tz" -v qx="$qx" -v qy="$qy" -v qz="
   printf 'end_header\n%s 1.7 -1.7 -1.7 4.0 -2.3 -2.3 -2.3\n' "$centre"
 } >"$work/one.ply"
 "$binary" render --map "$work/one.ply" --poses "$data/groundtruth.txt" --config "$data/settings.yaml" \
-  --out "$work/render" --every 6 >/dev/null 2>&1 || fail "render exited non-zero"
+  --out "$work/render" --every 6 --depth-exr >/dev/null 2>&1 || fail "render exited non-zero"
 for file in rgb_0.png depth_0.png depth_0.exr semantic_0.png rgb_6.png; do
   [ -f "$work/render/$file" ] || fail "render did not write $file"
 done
@@ -57,8 +59,8 @@ done
 # a corner, far outside its 3-sigma extent, is empty.
 centre_depth=$(oiiotool "$work/render/depth_0.exr" --cut 1x1+80+60 --printstats 2>/dev/null | awk '/Stats Avg/ { print $3 }')
 corner_depth=$(oiiotool "$work/render/depth_0.exr" --cut 1x1+3+3 --printstats 2>/dev/null | awk '/Stats Avg/ { print $3 }')
-awk -v d="$centre_depth" 'BEGIN { exit !(d > 1.999 && d < 2.001) }' || fail "render: centre depth is '$centre_depth', expected 2 m"
-awk -v d="$corner_depth" 'BEGIN { exit !(d == 0) }' || fail "render: corner depth is '$corner_depth', expected 0"
+number_satisfies "$centre_depth" 'x > 1.999 && x < 2.001' || fail "render: centre depth is '$centre_depth', expected 2 m"
+number_satisfies "$corner_depth" 'x == 0' || fail "render: corner depth is '$corner_depth', expected 0"
 expect_error "render a missing map" "nothing.ply" "$binary" render --map "$work/nothing.ply" \
   --poses "$data/groundtruth.txt" --config "$data/settings.yaml" --out "$work/render2"
 
@@ -74,11 +76,16 @@ map_run=$work/map_run
 "$binary" map --config "$small/settings.yaml" --dataset "$small" --out "$map_run" --poses gt \
   --iterations-per-keyframe 5 --final-iterations 10 --threads 1 >"$work/map.txt" 2>"$work/map_stderr.txt" ||
   { fail "map exited non-zero"; cat "$work/map_stderr.txt" >&2; }
+# Every long phase reports progress; the last line of each says how long it took.
+grep -q "^map: frame [0-9]*/[0-9]*  .*done in " "$work/map_stderr.txt" || fail "map: no frame progress"
+grep -q "^refine: iteration 10/10  .*done in " "$work/map_stderr.txt" ||
+  fail "map: the final refinement printed no progress"
 for file in gaussians.ply gaussians_semantic.ply trajectory.txt keyframes.txt timing.json \
-  metrics.json renders/rgb_0.png renders/depth_0.png renders/depth_0.exr renders/semantic_0.png \
+  metrics.json renders/rgb_0.png renders/depth_0.png renders/semantic_0.png \
   renders/rgb_11.png; do
   [ -f "$map_run/$file" ] || fail "map did not write $file"
 done
+[ -e "$map_run/renders/depth_0.exr" ] && fail "map wrote depth_0.exr without --depth-exr"
 [ "$(grep -vc '^#' "$map_run/trajectory.txt")" -eq 12 ] || fail "map: trajectory.txt does not hold 12 poses"
 # Gaussian.keyframeEvery defaults to 5: frames 0, 5 and 10.
 [ "$(grep -vc '^#' "$map_run/keyframes.txt")" -eq 3 ] || fail "map: keyframes.txt does not hold 3 poses"
@@ -101,6 +108,9 @@ for file in rgb_0.png rgb_4.png rgb_8.png; do
   [ -f "$map_file_run/renders/$file" ] || fail "map --render-every 4 did not write $file"
 done
 [ -f "$map_file_run/renders/rgb_1.png" ] && fail "map --render-every 4 wrote rgb_1.png"
+# Without semantics the map writes no semantic outputs.
+[ -e "$map_file_run/gaussians_semantic.ply" ] && fail "map --no-semantic wrote gaussians_semantic.ply"
+[ -e "$map_file_run/renders/semantic_0.png" ] && fail "map --no-semantic wrote semantic_0.png"
 [ -f "$map_file_run/metrics.json" ] && fail "map --no-eval wrote metrics.json"
 
 expect_error "map with a missing poses file" "no-poses.txt" "$binary" map --config "$small/settings.yaml" \

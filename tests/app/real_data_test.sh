@@ -15,6 +15,8 @@ work=$3
 data=$source_dir/../shared/data/tum_fr1_rpy_250
 bound_cm=2.15
 fail() { echo "real_data_test: FAIL: $*" >&2; exit 1; }
+# shellcheck source=numbers.sh
+source "$(dirname "$0")/numbers.sh"
 if [ ! -d "$data" ]; then
   echo "real_data_test: $data is absent; skipped (it needs the shared test data beside the clone)"
   exit 77
@@ -30,8 +32,8 @@ grep -q ', 250 tracked, 0 not tracked' <<<"$summary" || fail "not every frame wa
 metrics=$work/run/metrics.json
 [ -s "$metrics" ] || fail "$metrics is missing"
 rmse=$(grep -A8 '"ate_cm"' "$metrics" | grep '"rmse"' | sed 's/.*"rmse": *\([^,}]*\).*/\1/' | head -1)
-[[ "$rmse" =~ ^[0-9]+(\.[0-9]+)?([eE][-+]?[0-9]+)?$ ]] || fail "ate_cm.rmse in $metrics is '$rmse', not a number"
+is_number "$rmse" || fail "ate_cm.rmse in $metrics is '$rmse', not a number"
 echo "real_data_test: ATE RMSE $rmse cm (bound $bound_cm cm)"
-awk -v value="$rmse" -v bound="$bound_cm" 'BEGIN { exit !(value <= bound) }' ||
+number_satisfies "$rmse" "x <= $bound_cm" ||
   fail "ATE RMSE $rmse cm is above the bound of $bound_cm cm"
 echo "real_data_test: PASS"

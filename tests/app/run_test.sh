@@ -12,6 +12,8 @@ failures=0
 
 # shellcheck source=cli_checks.sh
 source "$(dirname "$0")/cli_checks.sh"
+# shellcheck source=numbers.sh
+source "$(dirname "$0")/numbers.sh"
 
 poses() { grep -vc '^#' "$1"; }
 
@@ -35,6 +37,7 @@ for file in trajectory.txt keyframes.txt points.ply gaussians.ply gaussians_sema
   [ -s "$run/$file" ] || fail "run did not write $file"
 done
 [ "$(poses "$run/trajectory.txt")" -eq 40 ] || fail "trajectory.txt does not hold 40 poses"
+[ -e "$run/renders/depth_0.exr" ] && fail "run wrote depth_0.exr without --depth-exr"
 grep -q '"interrupted": false' "$run/metrics.json" || fail "metrics.json: no run status"
 # --device auto (the default) says where it mapped.
 if "$binary" devices | grep -q '^auto selects   cpu'; then
@@ -46,9 +49,20 @@ grep -q '"mapping_timeline"' "$run/timing.json" || fail "timing.json: no mapping
 grep -q "^run: 40 frames read, 40 tracked, 0 not tracked" "$work/run.txt" ||
   fail "run summary: not every frame tracked: $(grep '^run: 40' "$work/run.txt")"
 grep -q "ATE (cm)" "$work/run.txt" || fail "run printed no metrics table"
+# Quality bounds, a margin from what this run reaches (measured 2026-12-24 over 4 runs: ATE
+# 0.14-0.18 cm, PSNR every-5 20.39-20.40 dB; the bounds are about 3x the ATE and 1.4 dB below the
+# PSNR): a tracker off by centimetres or a map that does not follow its keyframes falls outside.
+ate=$(awk '/"ate_cm": \{/ { in_ate = 1 } in_ate && /"rmse":/ { gsub(/[",]/, "", $2); print $2; exit }' \
+  "$run/metrics.json")
+psnr=$(awk '/"every-5": \{/ { in_e5 = 1 } in_e5 && /"psnr_db":/ { gsub(/[",]/, "", $2); print $2; exit }' \
+  "$run/metrics.json")
+number_satisfies "$ate" 'x < 0.5' || fail "run: ATE RMSE '$ate' cm, expected a number below 0.5"
+number_satisfies "$psnr" 'x > 19.0' || fail "run: PSNR every-5 '$psnr' dB, expected a number above 19.0"
+echo "run_test: ATE $ate cm, PSNR every-5 $psnr dB"
 grep -q "run: frame [0-9]*/40" "$run/run.log" || fail "run.log has no progress lines"
 grep -q "run: 40 frames read" "$run/run.log" || fail "run.log has no summary"
 grep -q "^wrote $run/report.html" "$work/run.txt" || fail "run did not announce report.html"
+grep -q "^run: wrote .* to $run ([0-9]* MB)$" "$work/run.txt" || fail "run did not state the folder's size"
 
 "$binary" render --map "$run/map" --poses "$run/trajectory.txt" --config "$settings" \
   --out "$work/render" --every 20 >/dev/null 2>&1 || fail "render --map RUN/map exited non-zero"

@@ -15,6 +15,8 @@ set -euo pipefail
 slam=$1
 work=$2
 fail() { echo "soft_scene_test: FAIL: $*" >&2; exit 1; }
+# shellcheck source=numbers.sh
+source "$(dirname "$0")/numbers.sh"
 rm -rf "$work"
 mkdir -p "$work"
 "$slam" synth --out "$work/scene" --fx 420 --textures soft >"$work/synth.log" 2>&1 ||
@@ -49,8 +51,8 @@ track() {
 check() {
   local name=$1 ate=$2 scale=$3
   echo "soft_scene_test: $name: ATE RMSE $ate cm, Sim(3) scale $scale"
-  awk -v ate="$ate" 'BEGIN { exit !(ate <= 1.0) }' || fail "$name: ATE $ate cm is above 1.0 cm"
-  awk -v s="$scale" 'BEGIN { exit !(s >= 0.99 && s <= 1.01) }' ||
+  number_satisfies "$ate" 'x <= 1.0' || fail "$name: ATE $ate cm is above 1.0 cm"
+  number_satisfies "$scale" 'x >= 0.99 && x <= 1.01' ||
     fail "$name: Sim(3) scale $scale is more than 1 % from 1"
 }
 
@@ -60,6 +62,6 @@ read -r ate scale < <(track loop_closing "" --sequential)
 check "sequential, loop closing" "$ate" "$scale"
 read -r ate scale < <(track control "Tracking.depthWeights: false" --sequential --no-loop-closing)
 echo "soft_scene_test: control (ORB-SLAM weighting): ATE RMSE $ate cm, Sim(3) scale $scale"
-awk -v ate="$ate" 'BEGIN { exit !(ate > 1.0) }' ||
+number_satisfies "$ate" 'x > 1.0' ||
   fail "the control run without depth-aware weights no longer drifts (ATE $ate cm <= 1.0): the scene does not test the drift any more"
 echo "soft_scene_test: PASS"

@@ -1,93 +1,59 @@
 // The full system (Tracking, LocalMapping, LoopClosing, GaussianMapping) on the synthetic loop at
 // 320 x 240: every frame tracked, the Gaussian map's keyframes where the map database has them
-// after every correction, determinism of the sequential mode, and shutdown on every path.
+// after every correction, ATE and PSNR bounds, determinism of the sequential mode, and shutdown
+// on every path (the longer runs are in system_long_test.cc).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <vector>
 
 #include "rgbds/app/system.h"
 #include "rgbds/core/error.h"
 #include "rgbds/features/vocabulary.h"
+#include "system_run.h"
 #include "system_test_support.h"
 
 namespace rgbds::app {
 namespace {
 
+using test_support::ExpectConsistent;
+using test_support::Outcome;
+using test_support::RunSystem;
 using test_support::Sequence;
 using test_support::TestOptions;
 
-struct Outcome {
-  SystemResult result;
-  Trajectory trajectory;
-  std::size_t gaussians = 0;
-  std::size_t gaussian_keyframes = 0;
-  // Largest difference between a keyframe's pose in the Gaussian map and in the map database
-  // (translation in metres; rotation as the Frobenius norm of the difference).
-  double max_translation_difference = 0.0;
-  double max_rotation_difference = 0.0;
-  std::size_t compared_keyframes = 0;
-};
-
 Outcome RunSystem(const SystemOptions& options, std::size_t frames) {
-  System system(options, Sequence().camera(), &features::DefaultVocabulary());
-  for (std::size_t index = 0; index < frames; ++index) system.AddFrame(Sequence().Frame(index));
-  Outcome outcome;
-  outcome.result = system.Finish();
-  outcome.trajectory = system.EstimatedTrajectory();
-  system.WithGaussianMap([&](GaussianMapper& map) {
-    outcome.gaussians = map.model().size();
-    outcome.gaussian_keyframes = map.stats().keyframes;
-    const slam::Map::ReadLock lock = system.map().LockForReading();
-    std::vector<slam::KeyFrame*> keyframes = system.map().KeyFrames();
-    for (slam::KeyFrame* culled : system.map().CulledKeyFrames()) keyframes.push_back(culled);
-    for (const slam::KeyFrame* keyframe : keyframes) {
-      const auto id = static_cast<std::uint32_t>(keyframe->id);
-      if (!map.HasKeyframe(id)) continue;
-      const Pose in_map = system.map().KeyFramePose(keyframe).inverse();
-      const Pose in_gaussians = map.KeyframePose(id);
-      outcome.max_translation_difference =
-          std::max(outcome.max_translation_difference,
-                   (in_map.translation() - in_gaussians.translation()).norm());
-      outcome.max_rotation_difference = std::max(outcome.max_rotation_difference,
-                                                 (in_map.linear() - in_gaussians.linear()).norm());
-      ++outcome.compared_keyframes;
-    }
-  });
-  return outcome;
+  std::vector<std::size_t> every_5;
+  for (std::size_t k = 0; k < frames; k += 5) every_5.push_back(k);
+  return RunSystem(options, Sequence().Frames(0, frames), every_5);
 }
 
-void ExpectConsistent(const Outcome& outcome, std::size_t frames) {
-  ASSERT_EQ(outcome.result.frames.size(), frames);
-  for (const slam::FrameTrackingStats& stats : outcome.result.frames) {
-    EXPECT_EQ(stats.state, slam::TrackingState::kOk) << "frame " << stats.frame_index;
-  }
-  EXPECT_EQ(outcome.trajectory.size(), frames);
-  EXPECT_GE(outcome.gaussian_keyframes, 3u);
-  EXPECT_EQ(outcome.compared_keyframes, outcome.gaussian_keyframes)
-      << "every keyframe GaussianMapping has is in the map database";
-  EXPECT_GT(outcome.gaussians, 1000u);
-  EXPECT_EQ(outcome.result.gaussian.iterations,
-            static_cast<long long>(outcome.gaussian_keyframes) * 4 + 10);
-  // After local BA, loop closing and the final BA, the Gaussian map's keyframes are where the
-  // map database has them: every correction was forwarded.
-  EXPECT_LT(outcome.max_translation_difference, 1e-9);
-  EXPECT_LT(outcome.max_rotation_difference, 1e-9);
-  ASSERT_TRUE(outcome.result.final_bundle.has_value());
-  EXPECT_FALSE(outcome.result.final_bundle->updates.empty());
-}
+// Quality bounds of the 40-frame runs (ATE, and the PSNR every-5 of the small test map: 4
+// iterations per keyframe on a 4-pixel grid), measured 2026-12-24: sequential 0.374 cm and
+// 19.08 dB (deterministic), threaded 0.29-0.38 cm and 19.09-19.51 dB over 7 runs. The bounds:
+// twice the worst ATE, 1.5 dB below the worst PSNR. A tracker off by centimetres, or a map that
+// does not follow its keyframes (misaligned renders), falls outside them.
+constexpr double kMaxAte = 0.0075;  // m
+constexpr double kMinPsnr = 17.5;   // dB
 
 TEST(SystemTest, SequentialRunTracksEveryFrameAndKeepsTheGaussianKeyframesOnTheMap) {
   const Outcome outcome = RunSystem(TestOptions(/*sequential=*/true), 40);
   ExpectConsistent(outcome, 40);
+  std::printf("sequential: ATE %.3f cm, PSNR every-5 %.2f dB\n", 100.0 * outcome.ate, outcome.psnr);
+  EXPECT_LT(outcome.ate, kMaxAte);
+  EXPECT_GT(outcome.psnr, kMinPsnr);
 }
 
 TEST(SystemTest, ThreadedRunTracksEveryFrameAndKeepsTheGaussianKeyframesOnTheMap) {
   const Outcome outcome = RunSystem(TestOptions(/*sequential=*/false), 40);
   ExpectConsistent(outcome, 40);
+  std::printf("threaded: ATE %.3f cm, PSNR every-5 %.2f dB\n", 100.0 * outcome.ate, outcome.psnr);
+  EXPECT_LT(outcome.ate, kMaxAte);
+  EXPECT_GT(outcome.psnr, kMinPsnr);
 }
 
 TEST(SystemTest, SequentialRunIsDeterministic) {
@@ -100,43 +66,6 @@ TEST(SystemTest, SequentialRunIsDeterministic) {
   }
   EXPECT_EQ(first.gaussians, second.gaussians);
   EXPECT_EQ(first.result.gaussian.last_loss.total, second.result.gaussian.last_loss.total);
-}
-
-// The offline pace (SystemOptions::gaussian_max_lag): AddFrame() holds the stream back while
-// GaussianMapping lags, so the mapper's queue stays short. Without the wait this sequence (a
-// keyframe every few frames, tracked in ~10 ms each, 30 iterations of ~10 ms per keyframe) runs
-// several keyframes ahead of the mapper (9 queued when measured, 1 with the wait). Not named
-// Threaded*: tools/tsan.sh runs those, and these 600 iterations take many minutes under
-// ThreadSanitizer; the threaded runs there wait for the mapper at the default lag too.
-TEST(SystemTest, PacedRunWaitsForGaussianMappingWhenItLags) {
-  for (const std::size_t max_lag : {std::size_t{0}, std::size_t{1}}) {
-    SCOPED_TRACE(testing::Message() << "max lag " << max_lag);
-    SystemOptions options = TestOptions(false);
-    options.iterations_per_keyframe = 30;
-    options.gaussian_max_lag = max_lag;
-    System system(options, Sequence().camera(), &features::DefaultVocabulary());
-    std::size_t worst_queue = 0;
-    for (std::size_t index = 0; index < 40; ++index) {
-      system.AddFrame(Sequence().Frame(index));
-      const SystemStatus status = system.status();
-      worst_queue =
-          std::max(worst_queue, status.gaussian_keyframes_sent - status.gaussian.keyframes);
-    }
-    const SystemStatus stream_end = system.status();
-    const SystemResult result = system.Finish();
-    EXPECT_EQ(result.frames.size(), 40u);
-    if (max_lag == 0) {
-      EXPECT_EQ(stream_end.mapping_wait_seconds, 0.0);
-      EXPECT_GE(worst_queue, 3u) << "the test's premise: unpaced, the mapper falls behind";
-    } else {
-      EXPECT_GT(stream_end.mapping_wait_seconds, 0.0);
-      // Checked before each frame is queued; the keyframe local mapping works on and those of
-      // the frames still in the tracker (at most three) may add to it by the time status()
-      // reads, but never as many as an unpaced run queues.
-      EXPECT_LE(worst_queue, max_lag + 3) << "the mapper's queue must stay short";
-    }
-    EXPECT_EQ(system.KeyframeSeedingDelays().size(), result.gaussian.keyframes);
-  }
 }
 
 TEST(SystemTest, DestroyedWithoutFinishStopsEveryThread) {

@@ -22,6 +22,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "headless_chromium.h"
+#include "rgbds/core/binary_file.h"
 #include "rgbds/io/dataset.h"
 #include "rgbds/viewer/viewer_server.h"
 #include "rgbds/viewer/viewer_site.h"
@@ -41,14 +42,23 @@ fs::path g_work;
 
 // The bounds, from the runs of this test on the synthetic map (see the README's "Viewing a run").
 // The page's keyframe view against the keyframe's image, relative to the CPU rasterizer's render
-// of the same keyframe against it: the page renders the same map, so it may lose little.
-constexpr double kMaxPsnrLossAgainstCpuDb = 1.0;
+// of the same keyframe against it: the page renders the same map, so it may lose little
+// (measured 2026-12-24: 25.90 dB against the CPU's 25.98, a 0.08 dB loss; the bound leaves
+// 0.22 dB for another GL implementation's blending).
+constexpr double kMaxPsnrLossAgainstCpuDb = 0.3;
 // The page's render against the CPU rasterizer's (8-bit colours, 8-bit opacity in the .splat
-// file, the GPU's blending order and precision).
-constexpr double kMinPsnrAgainstCpuRenderDb = 30.0;
+// file, the GPU's blending order and precision): measured 43.3 dB; a 3.3 dB margin. A page that
+// drew the splats a pixel off, with the wrong radius or blending order, falls far below it.
+constexpr double kMinPsnrAgainstCpuRenderDb = 40.0;
 
 int RunCommand(const std::string& command, const fs::path& log) {
   return std::system(fmt::format("{} > '{}' 2>&1", command, log.string()).c_str());
+}
+
+// The whole file ("" when it cannot be read).
+std::string ReadText(const fs::path& path) {
+  std::ifstream file(path);
+  return std::string((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
 }
 
 std::string Tail(const fs::path& path) {
@@ -107,7 +117,14 @@ class ViewerBrowserTest : public ::testing::Test {
     if (!HeadlessChromium::Available(options, &skip_reason_)) return;
     run_dir_ = g_work / "run";
     dataset_dir_ = g_work / "synth";
-    if (fs::exists(run_dir_ / "gaussians.ply")) return;  // made by an earlier test suite run
+    // A run folder of an earlier test suite run is reused only when the same binary made it
+    // (its checksum is stamped beside it): an older binary's map would test an older renderer.
+    const fs::path stamp = g_work / "run.binary";
+    const std::string binary_id = fmt::format("{:016x}", Fnv1a64OfFile(g_rgbds_slam));
+    if (fs::exists(run_dir_ / "gaussians.ply") && ReadText(stamp) == binary_id) return;
+    fs::remove_all(run_dir_);
+    fs::remove_all(dataset_dir_);
+    fs::remove(stamp);
     fs::create_directories(g_work);
     const fs::path log = g_work / "make_run.log";
     const int synth = RunCommand(fmt::format("'{}' synth --out '{}' --frames 12 --width 160 "
@@ -121,6 +138,7 @@ class ViewerBrowserTest : public ::testing::Test {
                     g_rgbds_slam, dataset_dir_.string(), dataset_dir_.string(), run_dir_.string()),
         log);
     ASSERT_EQ(map, 0) << Tail(log);
+    std::ofstream(stamp) << binary_id;
   }
 
   void SetUp() override {

@@ -16,6 +16,8 @@
 
 #include "expect_error.h"
 #include "rgbds/core/settings.h"
+#include "rgbds/eval/image_metrics.h"
+#include "rgbds/eval/run_folder.h"
 #include "rgbds/io/image_io.h"
 #include "rgbds/io/undistortion.h"
 
@@ -108,7 +110,8 @@ class RunEvaluationTest : public ::testing::Test {
 
 TEST_F(RunEvaluationTest, MetricsJsonHoldsTheHandComputedFigures) {
   const std::unique_ptr<Dataset> dataset = OpenDataset(dataset_dir_);
-  const RunEvaluation evaluation = EvaluateRun(RunFolder::Read(run_dir_), *dataset);
+  const RunFolder run = RunFolder::Read(run_dir_);
+  const RunEvaluation evaluation = EvaluateRun(run, *dataset);
   const nlohmann::json& metrics = evaluation.metrics;
 
   const nlohmann::json& trajectory = metrics["trajectory"];
@@ -151,6 +154,23 @@ TEST_F(RunEvaluationTest, MetricsJsonHoldsTheHandComputedFigures) {
     EXPECT_NEAR(images["depth_l1_unmasked_cm"].get<double>(), expected_unmasked_cm, 1e-4);
     EXPECT_TRUE(images["lpips"].is_null());
     EXPECT_TRUE(images.contains("lpips_note"));
+    // SSIM in both conventions: the means over the protocol's frames of the library's
+    // ComputeSsim (checked against brute force and closed forms in image_metrics_test.cc), with
+    // "ssim" the valid-window one and "ssim_3dgs" the zero-padded one of 3DGS's scripts.
+    double ssim_sum = 0.0, ssim_3dgs_sum = 0.0;
+    for (const std::size_t index : expected.frames) {
+      const cv::Mat rendered = run.LoadRgbRender(index);
+      const cv::Mat reference = dataset->Load(index).rgb;
+      SsimOptions options;
+      ssim_sum += ComputeSsim(rendered, reference, options);
+      options.border = SsimBorder::kZeroPadded;
+      ssim_3dgs_sum += ComputeSsim(rendered, reference, options);
+    }
+    const double frames = static_cast<double>(expected.frames.size());
+    EXPECT_NEAR(images["ssim"].get<double>(), ssim_sum / frames, 1e-12);
+    EXPECT_NEAR(images["ssim_3dgs"].get<double>(), ssim_3dgs_sum / frames, 1e-12);
+    EXPECT_GT(std::abs(ssim_sum - ssim_3dgs_sum) / frames, 1e-4)  // 7e-4 here
+        << "the two conventions should differ on these images";
     EXPECT_GT(images["ssim"].get<double>(), 0.0);
     EXPECT_LT(images["ssim"].get<double>(), 1.0);
     const nlohmann::json& semantic = images["semantic"];

@@ -78,9 +78,20 @@ TEST_F(RenderImagesTest, ColourIsClampedAndRounded) {
   EXPECT_EQ(rgb.at<cv::Vec3b>(1, 2)[0], 0);                   // NaN
 }
 
+TEST_F(RenderImagesTest, TheDefaultsLeaveOutTheFloatDepth) {
+  WriteRenderedFrame(folder_, 3, MakeOutput(), 5000.0);
+  for (const char* name : {"rgb_3.png", "depth_3.png", "semantic_3.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(folder_ / name)) << name;
+  }
+  EXPECT_FALSE(std::filesystem::exists(folder_ / "depth_3.exr"));
+  WriteRenderedFrame(folder_, 4, MakeOutput(), 5000.0, RenderedFiles{false, /*semantic=*/false});
+  EXPECT_TRUE(std::filesystem::exists(folder_ / "rgb_4.png"));
+  EXPECT_FALSE(std::filesystem::exists(folder_ / "semantic_4.png"));
+}
+
 TEST_F(RenderImagesTest, WritesTheFourImagesOfAFrame) {
   const RenderOutput output = MakeOutput();
-  WriteRenderedFrame(folder_, 12, output, 5000.0);
+  WriteRenderedFrame(folder_, 12, output, 5000.0, RenderedFiles{/*depth_exr=*/true, true});
   for (const char* name : {"rgb_12.png", "depth_12.png", "depth_12.exr", "semantic_12.png"}) {
     EXPECT_TRUE(std::filesystem::exists(folder_ / name)) << name;
   }

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
+#include <cstdio>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -352,8 +353,23 @@ TEST_F(ThreadedEndToEnd, TheLoopClosingThreadClosesTheLoopWhileTrackingGoesOn) {
     EXPECT_TRUE(closure.global_bundle_applied || closure.global_bundle_aborted);
     EXPECT_GE(closure.correction_end, closure.correction_start);
   }
-  EXPECT_LT(test_support::AteRmse(result.trajectory, sequence_->ReferenceOf(frames)),
-            kThreadedAteBound);
+  const double ate_closed =
+      test_support::AteRmse(result.trajectory, sequence_->ReferenceOf(frames));
+  EXPECT_LT(ate_closed, kThreadedAteBound);
+
+  // The same threaded run without the LoopClosing thread keeps the drift: the hook must really
+  // have drifted (else the test above proves nothing about the correction) and the loop must
+  // at least halve the ATE, as in the sequential loop_closer_test.cc.
+  test_support::LoopSetup open = loop;
+  open.loop_closing = false;
+  const test_support::RunResult drifted =
+      test_support::RunThreaded(options, sequence_->camera(), frames, &open);
+  const double ate_drifted =
+      test_support::AteRmse(drifted.trajectory, sequence_->ReferenceOf(frames));
+  std::printf("threaded ATE RMSE with loop closing %.2f cm, without %.2f cm\n", 100.0 * ate_closed,
+              100.0 * ate_drifted);
+  EXPECT_GT(ate_drifted, 0.03) << "the drift hook did not drift";
+  EXPECT_LE(ate_closed, 0.5 * ate_drifted);
 }
 
 TEST(LoopClosingThread, StopIsIdempotentAndDestructionWithoutStopDoesNotHang) {

@@ -283,7 +283,9 @@ class GaussianMapper {
   // Renders the map at any camera and camera-to-world pose.
   void Render(const PinholeCamera& camera, const Pose& T_world_cam, RenderOutput* output);
 
-  // Writes gaussians.ply and gaussians_semantic.ply into `folder` (created if missing).
+  // Writes gaussians.ply into `folder` (created if missing), and gaussians_semantic.ply (the
+  // semantic colours as the 3DGS colour, for 3DGS viewers) when the map is trained with the
+  // semantic loss.
   void Export(const std::filesystem::path& folder) const;
 
   // The model (on CUDA, copied back from the device first when training changed it there).

@@ -25,14 +25,26 @@ cv::Mat NormalisedDepthMetres(const RenderOutput& output, float min_alpha = kRen
 // to the nearest of 0..255 (non-finite values become 0).
 cv::Mat ToRgb8(const FloatImage& planar_rgb);
 
+// Which of the optional files WriteRenderedFrame writes.
+struct RenderedFiles {
+  // depth_<index>.exr: float depth, 1.1 MB a frame at 640x480 (half a run folder's renders);
+  // the 16-bit PNG holds the same depth to 1 / depth_factor m, which is what `eval` needs.
+  bool depth_exr = false;
+  // semantic_<index>.png: where the map holds semantics.
+  bool semantic = true;
+};
+
 // Writes frame `index` of a render into `folder` (which must exist):
 //   rgb_<index>.png       the colour image, 8-bit RGB
 //   depth_<index>.png     NormalisedDepthMetres as 16-bit, `depth_factor` per metre (0 = none)
-//   depth_<index>.exr     the same depth as float32 metres (no quantisation, no range limit)
-//   semantic_<index>.png  the semantic colour (alpha-weighted, black where nothing is rendered)
+//   depth_<index>.exr     with files.depth_exr: the same depth as float32 metres (no
+//                         quantisation, no range limit)
+//   semantic_<index>.png  with files.semantic: the semantic colour (alpha-weighted, black where
+//                         nothing is rendered)
 // Files of the same names are overwritten. Throws rgbds::Error naming a file that cannot be
 // written.
 void WriteRenderedFrame(const std::filesystem::path& folder, std::size_t index,
-                        const RenderOutput& output, double depth_factor);
+                        const RenderOutput& output, double depth_factor,
+                        const RenderedFiles& files = {});
 
 }  // namespace rgbds

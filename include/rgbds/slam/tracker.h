@@ -15,6 +15,7 @@
 #include "rgbds/io/trajectory_io.h"
 #include "rgbds/slam/dense_depth_sampler.h"
 #include "rgbds/slam/frame.h"
+#include "rgbds/slam/local_mapper.h"
 #include "rgbds/slam/map.h"
 #include "rgbds/slam/optim/pose_optimization.h"
 
@@ -31,6 +32,9 @@ class KeyFrameSink {
   virtual void InterruptBundleAdjustment() = 0;
   // The keyframe is already in the map (with its new points and covisibility edges).
   virtual void InsertKeyFrame(KeyFrame* keyframe) = 0;
+  // Keyframes the tracker itself moved (only the drift test hook does), reported after the map
+  // lock is released, like the local mapper's and the loop closer's corrections.
+  virtual void KeyFramesMoved(const std::vector<KeyFramePoseUpdate>& /*updates*/) {}
 };
 
 enum class TrackingState { kNotInitialised, kOk, kLost };
@@ -178,7 +182,9 @@ class Tracker {
   // is re-based on the new keyframe.
   void CreateNewKeyFrame(const FrameData& data, TrajectoryRecord* record);
   // The drift test hook (see TrackerOptions::drift_degrees_per_keyframe).
-  void InjectDrift(KeyFrame* newest, const Map::WriteLock& lock);
+  // Returns the keyframes it moved (with their followed culled ones), `newest` left out: it is
+  // not handed to the sink yet.
+  std::vector<KeyFramePoseUpdate> InjectDrift(KeyFrame* newest, const Map::WriteLock& lock);
   KeyFrameImages ImagesOf(const FrameData& data) const;
   // The current frame's bag of words (computed once per frame), null without a vocabulary.
   std::shared_ptr<const features::BagOfWords> CurrentBagOfWords();

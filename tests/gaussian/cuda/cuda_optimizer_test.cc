@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "../../../src/gaussian/gaussian_mapper_internal.h"
 #include "cuda/adam_step.h"
 #include "cuda/device_array.h"
 #include "cuda/optimizer_kernels.h"
@@ -333,35 +334,6 @@ TEST(CudaOptimizerTest, AdamRejectsAMissingPointerOfASlotItSteps) {
   Synchronize("Adam step");
 }
 
-// GaussianMapper::AccumulateDensifyStatistics, verbatim but for its members turned into
-// parameters.
-void AccumulateDensifyStatisticsOnHost(const GaussianModel& model,
-                                       const GaussianGradients& gradients, const RenderView& view,
-                                       long long iteration, std::vector<float>* gradient_sum,
-                                       std::vector<std::uint32_t>* visible_count,
-                                       std::vector<long long>* last_visible) {
-  const Eigen::Matrix3f rotation = view.T_cam_world.linear().cast<float>();
-  const Eigen::Vector3f translation = view.T_cam_world.translation().cast<float>();
-  const float half_width = 0.5f * static_cast<float>(view.camera.width());
-  const float half_height = 0.5f * static_cast<float>(view.camera.height());
-  const float inverse_fx = 1.0f / static_cast<float>(view.camera.fx());
-  const float inverse_fy = 1.0f / static_cast<float>(view.camera.fy());
-  const std::size_t count = model.size();
-  for (std::size_t i = 0; i < count; ++i) {
-    if (gradients.opacity_logit[i] == 0.0f) continue;
-    const Eigen::Vector3f p(model.position_x[i], model.position_y[i], model.position_z[i]);
-    const float z = (rotation.row(2).dot(p)) + translation.z();
-    const Eigen::Vector3f g_world(gradients.position_x[i], gradients.position_y[i],
-                                  gradients.position_z[i]);
-    const Eigen::Vector3f g_cam = rotation * g_world;
-    const float gu = g_cam.x() * z * inverse_fx * half_width;
-    const float gv = g_cam.y() * z * inverse_fy * half_height;
-    (*gradient_sum)[i] += std::sqrt(gu * gu + gv * gv);
-    ++(*visible_count)[i];
-    (*last_visible)[i] = iteration;
-  }
-}
-
 TEST(CudaOptimizerTest, DensifyStatisticsMatchCpu) {
   RGBDS_REQUIRE_CUDA_DEVICE();
   std::mt19937 random(21);
@@ -411,8 +383,10 @@ TEST(CudaOptimizerTest, DensifyStatisticsMatchCpu) {
     AccumulateDensifyStatisticsOnDevice(ReadOnlyView(parameters.View()), device_gradients.View(),
                                         MakeDensifyView(view), now, device_sum.data(),
                                         device_visible.data(), device_last_visible.data());
-    AccumulateDensifyStatisticsOnHost(model, gradients, view, now, &gradient_sum, &visible_count,
-                                      &last_visible);
+    // The CPU side is the mapper's own function, over every row as the CUDA back-end lists them.
+    gradients.all_rows = true;
+    mapper_internal::AccumulateViewSpaceGradients(model, gradients, view, now, /*threads=*/1,
+                                                  &gradient_sum, &visible_count, &last_visible);
     Synchronize("densify statistics");
 
     const Eigen::Matrix3d rotation = view.T_cam_world.linear();

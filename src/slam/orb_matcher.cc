@@ -365,10 +365,12 @@ std::vector<std::pair<int, int>> SearchForTriangulation(const KeyFrame& a, const
   t_cross << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
   const Eigen::Matrix3d K_inv = K.inverse();
   const Eigen::Matrix3d F_ba = K_inv.transpose() * t_cross * T_b_a.rotation() * K_inv;
-  // The epipole of a in b: candidates too close to it are ill-conditioned.
+  // The epipole of a in b: candidates too close to it are ill-conditioned. It is the image of a's
+  // centre whether that lies in front of b or behind it; only a sideways motion puts it at
+  // infinity.
   const Eigen::Vector3d centre_a_in_b = T_b_a.translation();
   Eigen::Vector2d epipole(-1e9, -1e9);
-  if (centre_a_in_b.z() > 1e-9) {
+  if (std::abs(centre_a_in_b.z()) > 1e-9) {
     epipole = calibration.camera.Project(centre_a_in_b);
   }
 

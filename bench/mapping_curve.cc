@@ -2,8 +2,8 @@
 // poses (keyframes and per-keyframe iterations from the settings, as `rgbds_slam map` does), then
 // keeps refining over all keyframes, and at each checkpoint of mapping time renders the every-5
 // frames and prints PSNR, SSIM and depth L1 against the dataset (the rendering and metrics are
-// not counted as mapping time). Also the runner of the README's ablations: the loss terms and the
-// pyramid can be switched off, and all variants are compared at equal mapping time.
+// not counted as mapping time). Also the runner of the ablations (docs/benchmarks.md): the loss
+// terms and the pyramid can be switched off, and all variants are compared at equal mapping time.
 //
 //   build/bench/rgbds_mapping_curve --dataset DIR --config FILE [--checkpoints 30,60,120]
 //       [--no-depth] [--no-semantic] [--no-pyramid] [--frames N] [--threads T]

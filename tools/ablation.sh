@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The mapping ablation of the README (issue 23, item 5): each row maps the first FRAMES frames of
-# a sequence at ground-truth poses with one setting changed, for the same number of iterations
-# (the keyframes' own, then FINAL refinement steps), and evaluates the every-5 frames; the
+# The mapping ablation of docs/benchmarks.md (issue 23, item 5): each row maps the first FRAMES
+# frames of a sequence at ground-truth poses with one setting changed, for the same number of
+# iterations (the keyframes' own, then FINAL refinement steps), and evaluates the every-5 frames; the
 # mapping seconds are printed beside the quality, so rows compare per iteration and per second.
 #
 #   bash tools/ablation.sh [--dataset DIR] [--config FILE] [--frames 50] [--final 500]

@@ -8,7 +8,7 @@ jobs=${RGBDS_JOBS:-$(nproc)}
 # A unity build: CMake compiles each target's sources in batches of 16, so the heavy headers
 # (Eigen, OpenCV, Ceres, GoogleTest) are parsed once per batch. From scratch on 2 cores, without
 # ccache, rgbds_slam took 196 s instead of 491 s. RGBDS_UNITY=0 builds file by file, which rebuilds
-# faster after editing one file (README "Building by hand" does that).
+# faster after editing one file (docs/user-guide.md "Building by hand" does that).
 unity=ON
 if [[ "${RGBDS_UNITY:-1}" == 0 ]]; then unity=OFF; fi
 cmake -S "$root" -B "$build_dir" -DCMAKE_BUILD_TYPE=Release -DCMAKE_UNITY_BUILD=$unity \

@@ -3,7 +3,7 @@
 # libFuzzer targets, from one clang build in ${RGBDS_ASAN_BUILD_DIR:-build-asan}: every library is
 # compiled with ASan, UBSan (no recovery: the first report fails) and LeakSanitizer at exit, the
 # parsers also with libFuzzer's coverage instrumentation, so the tests and the fuzzers share it.
-# tools/test.sh (CI) calls it after the plain suite (RGBDS_SKIP_ASAN=1 skips it there); README
+# tools/test.sh (CI) calls it after the plain suite (RGBDS_SKIP_ASAN=1 skips it there); docs/user-guide.md
 # "Failure behaviour" lists what it found.
 #
 #   bash tools/sanitize.sh            build, ctest (all but the browser, `long` and `real-data` tests), then each fuzzer
@@ -16,7 +16,7 @@
 # nothing here runs them.
 #
 # A fuzzer's crash input is kept in build-asan/fuzz/<target>/crash-*; turn it into a regression
-# test (see README "Failure behaviour").
+# test (see docs/user-guide.md "Failure behaviour").
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_ASAN_BUILD_DIR:-$root/build-asan}

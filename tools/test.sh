@@ -3,7 +3,7 @@
 # then the threaded tests under ThreadSanitizer (tools/tsan.sh, its own build folder;
 # RGBDS_SKIP_TSAN=1 skips it), then the suite under AddressSanitizer + UndefinedBehaviorSanitizer
 # and short runs of the fuzzers (tools/sanitize.sh, its own build folder; RGBDS_SKIP_ASAN=1 skips
-# it). See README "Failure behaviour".
+# it). See docs/user-guide.md "Failure behaviour".
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build_dir=${RGBDS_BUILD_DIR:-$root/build}

@@ -30,7 +30,7 @@ Gaussian.lambdaRgb: 0.2
 Gaussian.lambdaSemantic: 0.2
 Gaussian.useDepth: 1
 Gaussian.useSemantic: 1
-# Seeding that follows the image (README, "Map quality per CPU-second"): a stride-2 grid,
+# Seeding that follows the image (docs/benchmarks.md, Gaussian mapping "Figures"): a stride-2 grid,
 # every pixel where the texture has detail, one seed per 4x4 pixels on flat paint (most of a
 # Replica room), and seeds where the map has the right depth but the wrong colour. On
 # office0 it cuts the first keyframe from 815k Gaussians to 87k and doubles the iteration rate,

@@ -31,9 +31,9 @@ Gaussian.lambdaSemantic: 0.2
 Gaussian.useDepth: 1
 Gaussian.useSemantic: 0
 # The Kinect's auto-exposure changes brightness between frames: one gain and bias per colour
-# channel and keyframe (measured on fr1/rpy: +1.2 dB every-5, +0.9 dB non-keyframes; README).
+# channel and keyframe (measured on fr1/rpy: +1.2 dB every-5, +0.9 dB non-keyframes; docs/benchmarks.md).
 Gaussian.exposure: "channel"
-# Seeding that follows the image (README, "Map quality per CPU-second"): on fr1/rpy at
+# Seeding that follows the image (docs/benchmarks.md, "Quality against mapping time"): on fr1/rpy at
 # ground-truth poses it reaches in 300 s of mapping (20.52 dB) what stride-1 seeding, which
 # fills the 2 M budget on Kinect noise, reaches in 600 s.
 Gaussian.seedStride: 2

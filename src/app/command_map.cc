@@ -38,6 +38,7 @@ struct MapArguments {
   std::size_t max_frames = 0;  // 0 = every frame
   bool no_semantic = false;
   bool depth_exr = false;
+  bool semantic_ply = false;
   std::uint64_t seed = 1;
   int threads = 0;
   int iterations_per_keyframe = -1;  // -1 = Gaussian.iterationsPerKeyframe
@@ -285,7 +286,7 @@ int RunMap(const MapArguments& arguments) {
   // Outputs, rendered from the final map.
   std::size_t rendered = 0;
   mapping.WithMapper([&](GaussianMapper& final_map) {
-    final_map.Export(out_dir);
+    final_map.Export(out_dir, arguments.semantic_ply);
     std::vector<std::size_t> render_frames;
     for (std::size_t index = 0; index < frames; ++index) {
       if (poses[index] && index % arguments.render_every == 0) render_frames.push_back(index);
@@ -314,8 +315,8 @@ int RunMap(const MapArguments& arguments) {
   fmt::print(
       "map: wrote gaussians.ply, {}trajectory.txt, keyframes.txt, timing.json and {} rendered "
       "frame{} to {} ({:.0f} MB)\n",
-      use_semantic ? "gaussians_semantic.ply, " : "", rendered, rendered == 1 ? "" : "s",
-      out_dir.string(), FolderMegabytes(out_dir));
+      use_semantic && arguments.semantic_ply ? "gaussians_semantic.ply, " : "", rendered,
+      rendered == 1 ? "" : "s", out_dir.string(), FolderMegabytes(out_dir));
 
   if (evaluation_options) {
     EvaluateAndPrint(RunFolder::Read(out_dir), *dataset, *evaluation_options);
@@ -368,6 +369,9 @@ Action RegisterMapCommand(CLI::App& app) {
   command->add_option("--max-frames", arguments->max_frames, "Map the first N frames (0 = all)")
       ->capture_default_str();
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
+  command->add_flag("--semantic-ply", arguments->semantic_ply,
+                    "Also write gaussians_semantic.ply (the semantic colours as a 3DGS map, as "
+                    "large as gaussians.ply; the semantics are in map/ and gaussians.ply anyway)");
   command->add_flag("--depth-exr", arguments->depth_exr,
                     "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
                     "at 640x480); the 16-bit depth_N.png is always written");

@@ -45,6 +45,7 @@ struct RunArguments {
   std::size_t max_frames = 0;
   bool no_semantic = false;
   bool depth_exr = false;
+  bool semantic_ply = false;
   bool realtime = false;
   std::uint64_t seed = 1;
   std::string device = "auto";
@@ -512,7 +513,7 @@ int RunRun(const RunArguments& arguments) {
     const std::vector<std::pair<std::uint32_t, std::size_t>> keyframe_frames =
         system.GaussianKeyframeFrames();
     system.WithGaussianMap([&](GaussianMapper& map) {
-      map.Export(out_dir);
+      map.Export(out_dir, arguments.semantic_ply);
       std::size_t to_render = 0;
       for (const auto& [index, pose] : poses) to_render += index % arguments.render_every == 0;
       RenderOutput output;
@@ -617,9 +618,10 @@ int RunRun(const RunArguments& arguments) {
   fmt::print(
       "run: wrote trajectory.txt, keyframes.txt, points.ply, {}map/, {} renders, "
       "timing.json, tracking_stats.csv and run.log to {} ({:.0f} MB)\n",
-      !system.has_gaussian_map()           ? ""
-      : options.gaussian.loss.use_semantic ? "gaussians.ply, gaussians_semantic.ply, "
-                                           : "gaussians.ply, ",
+      !system.has_gaussian_map() ? ""
+      : options.gaussian.loss.use_semantic && arguments.semantic_ply
+          ? "gaussians.ply, gaussians_semantic.ply, "
+          : "gaussians.ply, ",
       rendered, out_dir.string(), FolderMegabytes(out_dir));
 
   if (evaluation_options) {
@@ -675,6 +677,9 @@ Action RegisterRunCommand(CLI::App& app) {
   command->add_option("--max-frames", arguments->max_frames, "Run on the first N frames (0 = all)")
       ->capture_default_str();
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
+  command->add_flag("--semantic-ply", arguments->semantic_ply,
+                    "Also write gaussians_semantic.ply (the semantic colours as a 3DGS map, as "
+                    "large as gaussians.ply; the semantics are in map/ and gaussians.ply anyway)");
   command->add_flag("--depth-exr", arguments->depth_exr,
                     "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
                     "at 640x480); the 16-bit depth_N.png is always written");

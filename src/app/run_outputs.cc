@@ -157,7 +157,7 @@ ComputeDevice ResolveDeviceArgument(const std::string& device) {
   const ComputeDevice resolved = ResolveComputeDevice(ParseComputeDevice(device));
   spdlog::info("Gaussian mapping on {}", DeviceDescription(resolved));
   if (resolved == ComputeDevice::kCuda) {
-    // Until tools/gpu_check.sh has passed on a GPU (README, "The CUDA back-end").
+    // Until tools/gpu_check.sh has passed on a GPU (docs/design.md, "The CUDA back-end").
     spdlog::warn(
         "the CUDA back-end is experimental: it has not yet been validated on a GPU; use "
         "--device cpu for the tested path");

@@ -483,7 +483,7 @@ void GaussianMapper::SyncToDevice() {
   newest_ = Newest::kBoth;
 }
 
-void GaussianMapper::Export(const std::filesystem::path& folder) const {
+void GaussianMapper::Export(const std::filesystem::path& folder, bool semantic_ply) const {
   std::error_code error;
   std::filesystem::create_directories(folder, error);
   RGBDS_CHECK(!error && std::filesystem::is_directory(folder), "cannot create map folder {} ({})",
@@ -491,7 +491,7 @@ void GaussianMapper::Export(const std::filesystem::path& folder) const {
   SyncToHost();
   WriteGaussianPly(folder / "gaussians.ply", model_);
   const std::filesystem::path semantic = folder / "gaussians_semantic.ply";
-  if (options_.loss.use_semantic) {
+  if (semantic_ply && options_.loss.use_semantic) {
     WriteSemanticGaussianPly(semantic, model_);
   } else {
     std::filesystem::remove(semantic, error);  // an earlier run's, no longer this map's

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A corpus of broken inputs, each made here from a small synthetic sequence and a small run, and
 # the command that reads it: bad input must give one "rgbds_slam: error:" line naming the file and
-# the problem with exit status 1 (or, where the README documents one, the recovery), within 120 s,
+# the problem with exit status 1 (or, where docs/user-guide.md documents one, the recovery), within 120 s,
 # and leave every file that existed before (inputs and an earlier output) as it was.
 # Each case's broken files stay in WORK_DIR/cases/<name>/ (seeds for the fuzzers); its stderr is
 # WORK_DIR/logs/<name>.stderr and the table of results WORK_DIR/results.tsv.

@@ -74,7 +74,8 @@ small=$work/small
 sed -i -E '/^Gaussian\.keyframe(Rotation|Translation):/d' "$small/settings.yaml"
 map_run=$work/map_run
 "$binary" map --config "$small/settings.yaml" --dataset "$small" --out "$map_run" --poses gt \
-  --iterations-per-keyframe 5 --final-iterations 10 --threads 1 >"$work/map.txt" 2>"$work/map_stderr.txt" ||
+  --iterations-per-keyframe 5 --final-iterations 10 --threads 1 --semantic-ply \
+  >"$work/map.txt" 2>"$work/map_stderr.txt" ||
   { fail "map exited non-zero"; cat "$work/map_stderr.txt" >&2; }
 # Every long phase reports progress; the last line of each says how long it took.
 grep -q "^map: frame [0-9]*/[0-9]*  .*done in " "$work/map_stderr.txt" || fail "map: no frame progress"

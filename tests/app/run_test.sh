@@ -31,13 +31,14 @@ if ! "$binary" run --config "$settings" --dataset "$data" --out "$run" "${budget
   >"$work/run.txt" 2>"$work/run_stderr.txt"; then
   fail "run exited non-zero: $(tail -n 3 "$work/run_stderr.txt")"
 fi
-for file in trajectory.txt keyframes.txt points.ply gaussians.ply gaussians_semantic.ply \
+for file in trajectory.txt keyframes.txt points.ply gaussians.ply \
   tracking_stats.csv timing.json run.log metrics.json report.html map/manifest.json map/sparse.bin \
   map/gaussians.bin map/source.json renders/rgb_0.png renders/depth_0.png renders/semantic_39.png; do
   [ -s "$run/$file" ] || fail "run did not write $file"
 done
 [ "$(poses "$run/trajectory.txt")" -eq 40 ] || fail "trajectory.txt does not hold 40 poses"
 [ -e "$run/renders/depth_0.exr" ] && fail "run wrote depth_0.exr without --depth-exr"
+[ -e "$run/gaussians_semantic.ply" ] && fail "run wrote gaussians_semantic.ply without --semantic-ply"
 grep -q '"interrupted": false' "$run/metrics.json" || fail "metrics.json: no run status"
 # --device auto (the default) says where it mapped.
 if "$binary" devices | grep -q '^auto selects   cpu'; then

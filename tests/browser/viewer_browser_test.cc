@@ -40,7 +40,7 @@ using testing::HeadlessChromium;
 std::string g_rgbds_slam;
 fs::path g_work;
 
-// The bounds, from the runs of this test on the synthetic map (see the README's "Viewing a run").
+// The bounds, from the runs of this test on the synthetic map (see docs/user-guide.md "Viewing a run").
 // The page's keyframe view against the keyframe's image, relative to the CPU rasterizer's render
 // of the same keyframe against it: the page renders the same map, so it may lose little
 // (measured 2026-12-24: 25.90 dB against the CPU's 25.98, a 0.08 dB loss; the bound leaves

@@ -587,6 +587,9 @@ TEST(GaussianMapper, ExportWritesTheRgbAndSemanticMaps) {
       std::filesystem::temp_directory_path() / "rgbds_mapper_export_test";
   std::filesystem::remove_all(folder);
   mapper.Export(folder);
+  EXPECT_TRUE(std::filesystem::exists(folder / "gaussians.ply"));
+  EXPECT_FALSE(std::filesystem::exists(folder / "gaussians_semantic.ply")) << "only on request";
+  mapper.Export(folder, /*semantic_ply=*/true);
   const GaussianModel rgb = ReadGaussianPly(folder / "gaussians.ply");
   const GaussianModel semantic = ReadGaussianPly(folder / "gaussians_semantic.ply");
   ASSERT_EQ(rgb.size(), mapper.model().size());

@@ -138,7 +138,7 @@ struct GaussianOptions {
   // the opacity logit, the colour's SH DC term, its higher SH terms and the semantic colour.
   // 3DGS's rates, except the radius and colour ones at 4x (3DGS: 5e-3 and 2.5e-3): a SLAM map
   // gets a few hundred steps per Gaussian, not 30000, and these two gained most per step in
-  // the ablation (README: +0.9 dB on the synthetic sequence, +1.5 dB on TUM fr1/rpy at equal
+  // the ablation (docs/benchmarks.md: +0.9 dB on the synthetic sequence, +1.5 dB on TUM fr1/rpy at equal
   // iterations; tools/ablation.sh).
   double radius_lr = 2e-2;
   double opacity_lr = 5e-2;

@@ -283,10 +283,11 @@ class GaussianMapper {
   // Renders the map at any camera and camera-to-world pose.
   void Render(const PinholeCamera& camera, const Pose& T_world_cam, RenderOutput* output);
 
-  // Writes gaussians.ply into `folder` (created if missing), and gaussians_semantic.ply (the
-  // semantic colours as the 3DGS colour, for 3DGS viewers) when the map is trained with the
-  // semantic loss.
-  void Export(const std::filesystem::path& folder) const;
+  // Writes gaussians.ply into `folder` (created if missing), and with `semantic_ply`
+  // gaussians_semantic.ply (the semantic colours as the 3DGS colour, for 3DGS viewers; as large
+  // as gaussians.ply) when the map is trained with the semantic loss. The semantics are in the
+  // map database (and gaussians.ply's extra properties) either way.
+  void Export(const std::filesystem::path& folder, bool semantic_ply = false) const;
 
   // The model (on CUDA, copied back from the device first when training changed it there).
   const GaussianModel& model() const {

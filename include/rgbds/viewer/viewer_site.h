@@ -20,7 +20,7 @@ namespace rgbds::viewer {
 //
 //   index.html, style.css, js/*.js   the page (no third-party code, nothing from the network)
 //   scene.json          camera, trajectories (estimate; ground truth aligned to it), keyframes,
-//                       class legend, counts and metrics (docs in README "Viewing a run")
+//                       class legend, counts and metrics (docs in docs/user-guide.md "Viewing a run")
 //   gaussians.splat     the Gaussian map, 32 bytes per Gaussian (EncodeSplat)
 //   semantic.rgba       the semantic colour of each Gaussian, 4 bytes (EncodeSemanticRgba)
 //   points.bin          the sparse map, float32 x y z per point

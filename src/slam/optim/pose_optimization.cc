@@ -153,9 +153,8 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
   const ceres::Solver::Options solver_options = MakeSolverOptions(options.iterations_per_round);
   bool solved = false;
   for (int round = 0; round < options.rounds; ++round) {
-    // A fresh problem per round over the preallocated functors: building it costs about 25 us for
-    // 500 observations (some 10 % of a round's solve, measured), and it spares the bookkeeping of
-    // removing and re-adding residual blocks between rounds.
+    // The depth sigmas of this round: the spread at the pose it starts from (the outlier flags
+    // follow the new costs).
     if (options.adaptive_depth_noise && depth_weighted) {
       const std::optional<double> spread =
           DisparitySpread(costs, *observations, depth_scale, &pose_block);
@@ -166,6 +165,9 @@ PoseOptimizationResult OptimizePose(const RgbdIntrinsics& intrinsics,
         if (round > 0) classify();
       }
     }
+    // A fresh problem per round over the preallocated functors: building it costs about 25 us for
+    // 500 observations (some 10 % of a round's solve, measured), and it spares the bookkeeping of
+    // removing and re-adding residual blocks between rounds.
     ceres::Problem problem(problem_options);
     problem.AddParameterBlock(pose_block, kPoseParameterSize, &manifold);
     const bool robust = round + 1 < options.rounds;

@@ -316,7 +316,7 @@ int RunMap(const MapArguments& arguments) {
       "map: wrote gaussians.ply, {}trajectory.txt, keyframes.txt, timing.json and {} rendered "
       "frame{} to {} ({:.0f} MB)\n",
       use_semantic && arguments.semantic_ply ? "gaussians_semantic.ply, " : "", rendered,
-      rendered == 1 ? "" : "s", out_dir.string(), FolderMegabytes(out_dir));
+      rendered == 1 ? "" : "s", out_dir.string(), static_cast<double>(FolderBytes(out_dir)) / 1e6);
 
   if (evaluation_options) {
     EvaluateAndPrint(RunFolder::Read(out_dir), *dataset, *evaluation_options);
@@ -369,12 +369,7 @@ Action RegisterMapCommand(CLI::App& app) {
   command->add_option("--max-frames", arguments->max_frames, "Map the first N frames (0 = all)")
       ->capture_default_str();
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
-  command->add_flag("--semantic-ply", arguments->semantic_ply,
-                    "Also write gaussians_semantic.ply (the semantic colours as a 3DGS map, as "
-                    "large as gaussians.ply; the semantics are in map/ and gaussians.ply anyway)");
-  command->add_flag("--depth-exr", arguments->depth_exr,
-                    "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
-                    "at 640x480); the 16-bit depth_N.png is always written");
+  AddOptionalOutputFlags(*command, &arguments->semantic_ply, &arguments->depth_exr);
   command->add_option("--seed", arguments->seed, "Mapper seed (keyframe sampling, splits)")
       ->capture_default_str();
   AddDeviceOption(*command, &arguments->device);

@@ -622,7 +622,7 @@ int RunRun(const RunArguments& arguments) {
       : options.gaussian.loss.use_semantic && arguments.semantic_ply
           ? "gaussians.ply, gaussians_semantic.ply, "
           : "gaussians.ply, ",
-      rendered, out_dir.string(), FolderMegabytes(out_dir));
+      rendered, out_dir.string(), static_cast<double>(FolderBytes(out_dir)) / 1e6);
 
   if (evaluation_options) {
     const nlohmann::json status = {{"interrupted", interrupted},
@@ -677,12 +677,7 @@ Action RegisterRunCommand(CLI::App& app) {
   command->add_option("--max-frames", arguments->max_frames, "Run on the first N frames (0 = all)")
       ->capture_default_str();
   command->add_flag("--no-semantic", arguments->no_semantic, "Map without the semantic loss");
-  command->add_flag("--semantic-ply", arguments->semantic_ply,
-                    "Also write gaussians_semantic.ply (the semantic colours as a 3DGS map, as "
-                    "large as gaussians.ply; the semantics are in map/ and gaussians.ply anyway)");
-  command->add_flag("--depth-exr", arguments->depth_exr,
-                    "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
-                    "at 640x480); the 16-bit depth_N.png is always written");
+  AddOptionalOutputFlags(*command, &arguments->semantic_ply, &arguments->depth_exr);
   command->add_flag("--realtime", arguments->realtime,
                     "Feed frames at the camera's rate (their timestamps), dropping those that "
                     "arrive while tracking is behind; reports what tracking and mapping kept up "

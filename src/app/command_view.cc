@@ -54,10 +54,7 @@ int RunView(const ViewArguments& arguments) {
 
   if (!arguments.export_dir.empty()) {
     site.Export(arguments.export_dir);
-    std::uintmax_t bytes = 0;
-    for (const auto& entry : std::filesystem::recursive_directory_iterator(arguments.export_dir)) {
-      if (entry.is_regular_file()) bytes += entry.file_size();
-    }
+    const std::uintmax_t bytes = FolderBytes(arguments.export_dir);
     fmt::print(
         "view: wrote {} files ({}) to {}; serve that folder with any web server, e.g. "
         "`python3 -m http.server -d {}`, and open its index.html (browsers do not run the "

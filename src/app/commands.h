@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <memory>
@@ -98,6 +99,8 @@ struct EvaluationArguments {
 
 // --device auto|cpu|cuda of the commands that map (run, map).
 void AddDeviceOption(CLI::App& command, std::string* device);
+// --semantic-ply and --depth-exr of `run` and `map`: the outputs written only on request.
+void AddOptionalOutputFlags(CLI::App& command, bool* semantic_ply, bool* depth_exr);
 // The --device argument resolved (auto: CUDA where this build has it and a GPU is present) and
 // logged. Throws rgbds::Error for an unknown name, or cuda where CUDA cannot be used (the error
 // says why), before any work starts.
@@ -129,8 +132,8 @@ nlohmann::json EvaluateAndPrint(const RunFolder& run, const Dataset& dataset,
 // tracking_stats.csv: one line per tracked frame (state, features, matches, times).
 void WriteFrameStatistics(const std::filesystem::path& path,
                           const std::vector<slam::FrameTrackingStats>& frames);
-// The size of every regular file under `folder`, in MB (10^6 bytes); unreadable entries count 0.
-double FolderMegabytes(const std::filesystem::path& folder);
+// The size of every regular file under `folder` in bytes; unreadable entries count 0.
+std::uintmax_t FolderBytes(const std::filesystem::path& folder);
 // The sparse map as a binary PLY point cloud (x y z and the number of observing keyframes).
 void WritePointCloud(const std::filesystem::path& path,
                      const std::vector<std::shared_ptr<slam::MapPoint>>& points);

@@ -109,7 +109,7 @@ void WriteFrameStatistics(const std::filesystem::path& path,
   });
 }
 
-double FolderMegabytes(const std::filesystem::path& folder) {
+std::uintmax_t FolderBytes(const std::filesystem::path& folder) {
   std::error_code error;
   std::uintmax_t bytes = 0;
   for (auto it = std::filesystem::recursive_directory_iterator(folder, error);
@@ -120,7 +120,7 @@ double FolderMegabytes(const std::filesystem::path& folder) {
       if (!size_error) bytes += size;
     }
   }
-  return static_cast<double>(bytes) / 1e6;
+  return bytes;
 }
 
 // The sparse map as a PLY point cloud (x y z and the number of observing keyframes).
@@ -149,6 +149,15 @@ void AddDeviceOption(CLI::App& command, std::string* device) {
                   "Where Gaussian mapping and rendering run: auto (CUDA when this build has it "
                   "and a GPU is present, else the CPU), cpu or cuda")
       ->capture_default_str();
+}
+
+void AddOptionalOutputFlags(CLI::App& command, bool* semantic_ply, bool* depth_exr) {
+  command.add_flag("--semantic-ply", *semantic_ply,
+                   "Also write gaussians_semantic.ply (the semantic colours as a 3DGS map, as "
+                   "large as gaussians.ply; the semantics are in map/ and gaussians.ply anyway)");
+  command.add_flag("--depth-exr", *depth_exr,
+                   "Also write each rendered depth as float32 metres (depth_N.exr, 1.1 MB a frame "
+                   "at 640x480); the 16-bit depth_N.png is always written");
 }
 
 ComputeDevice ResolveDeviceArgument(const std::string& device) {

@@ -61,8 +61,7 @@ TEST(SystemTest, ALoopClosedInTheMapDatabaseIsClosedInTheGaussianMap) {
   EXPECT_LT(closed.max_rotation_difference, 1e-9);
   std::printf("loop closed: ATE %.2f cm, PSNR at the revisit %.2f dB; open: %.2f cm, %.2f dB\n",
               100.0 * closed.ate, closed.psnr, 100.0 * open.ate, open.psnr);
-  EXPECT_GT(open.ate, 0.03) << "the drift hook did not drift";
-  EXPECT_LE(closed.ate, 0.5 * open.ate);
+  slam::test_support::ExpectLoopClosingHalvesTheDrift(closed.ate, open.ate);
   // Sequential runs are deterministic: measured 2026-12-24 ATE 0.45 cm closed, 18.71 cm open;
   // PSNR at the revisit 17.99 dB closed, 17.18 open (+0.81 dB). Half that gain is the bound.
   EXPECT_GT(closed.psnr, open.psnr + 0.4);

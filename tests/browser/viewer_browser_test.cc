@@ -40,9 +40,9 @@ using testing::HeadlessChromium;
 std::string g_rgbds_slam;
 fs::path g_work;
 
-// The bounds, from the runs of this test on the synthetic map (see docs/user-guide.md "Viewing a run").
-// The page's keyframe view against the keyframe's image, relative to the CPU rasterizer's render
-// of the same keyframe against it: the page renders the same map, so it may lose little
+// The bounds, from the runs of this test on the synthetic map (see docs/user-guide.md "Viewing a
+// run"). The page's keyframe view against the keyframe's image, relative to the CPU rasterizer's
+// render of the same keyframe against it: the page renders the same map, so it may lose little
 // (measured 2026-12-24: 25.90 dB against the CPU's 25.98, a 0.08 dB loss; the bound leaves
 // 0.22 dB for another GL implementation's blending).
 constexpr double kMaxPsnrLossAgainstCpuDb = 0.3;
@@ -62,8 +62,7 @@ std::string ReadText(const fs::path& path) {
 }
 
 std::string Tail(const fs::path& path) {
-  std::ifstream file(path);
-  std::string all((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  const std::string all = ReadText(path);
   return all.size() > 2000 ? all.substr(all.size() - 2000) : all;
 }
 

@@ -105,8 +105,7 @@ TEST_F(LoopClosingEndToEnd, ClosesTheLoopWhereTheCameraRevisitsTheStart) {
       test_support::AteRmse(drifted.trajectory, sequence_->ReferenceOf(frames));
   std::printf("ATE RMSE with loop closing %.2f cm, without %.2f cm\n", 100.0 * ate_closed,
               100.0 * ate_drifted);
-  EXPECT_GT(ate_drifted, 0.03) << "the drift hook did not drift";
-  EXPECT_LE(ate_closed, 0.5 * ate_drifted);
+  test_support::ExpectLoopClosingHalvesTheDrift(ate_closed, ate_drifted);
   EXPECT_LT(ate_closed, 0.025);
 }
 

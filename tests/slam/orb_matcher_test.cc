@@ -118,6 +118,18 @@ std::shared_ptr<const FrameFeatures> Turned(const FrameFeatures& features,
   return turned;
 }
 
+// The keypoints of `p_world` seen from T_cam_world with depth, their descriptors 10 bits off
+// `descriptors` and keypoint i turned to angles[i] degrees: the second view of a rotation check.
+std::shared_ptr<const FrameFeatures> TurnedView(const Calibration& calibration,
+                                                const Pose& T_cam_world,
+                                                const std::vector<Eigen::Vector3d>& p_world,
+                                                const std::vector<cv::Mat>& descriptors,
+                                                const std::vector<float>& angles) {
+  return Turned(*MakeFeatures(*calibration, ProjectedKeypoints(*calibration, T_cam_world, p_world,
+                                                               Flipped(descriptors, 10), true)),
+                angles);
+}
+
 // `spec` moved by `du` pixels along its row, without depth, with another descriptor: a second
 // candidate in the same search window.
 KeypointSpec Beside(const KeypointSpec& spec, float du, const cv::Mat& descriptor) {
@@ -269,10 +281,8 @@ TEST(OrbMatcherSearchByProjection, AMatchWhoseRotationDisagreesIsDropped) {
   std::vector<float> angles(12, 50.0f);
   angles[5] = 190.0f;
   const Pose T_current = CameraAt({0.03, 0.0, 0.0});
-  const auto features = MakeFeatures(
-      *calibration,
-      ProjectedKeypoints(*calibration, T_current, p_world, Flipped(descriptors, 10), true));
-  Frame current = FrameWith(calibration, Turned(*features, angles), T_current);
+  Frame current = FrameWith(
+      calibration, TurnedView(calibration, T_current, p_world, descriptors, angles), T_current);
 
   const Map::ReadLock lock = map.LockForReading();
   EXPECT_EQ(SearchByProjection(last, kFrameRadius, &current), 11);
@@ -434,10 +444,8 @@ TEST(OrbMatcherSearchByDescriptors, AMatchWhoseRotationDisagreesIsDropped) {
   std::vector<float> angles(12, 300.0f);
   angles[7] = 100.0f;
   const Pose T_current = CameraAt({0.03, 0.0, 0.0});
-  const auto features = MakeFeatures(
-      *calibration,
-      ProjectedKeypoints(*calibration, T_current, p_world, Flipped(descriptors, 10), true));
-  Frame current = FrameWith(calibration, Turned(*features, angles), T_current);
+  Frame current = FrameWith(
+      calibration, TurnedView(calibration, T_current, p_world, descriptors, angles), T_current);
 
   const Map::ReadLock lock = map.LockForReading();
   EXPECT_EQ(SearchByDescriptors(*observer.keyframe, 0.75f, &current), 11);
@@ -595,12 +603,8 @@ TEST(OrbMatcherSearchForTriangulation, APairWhoseRotationDisagreesIsDropped) {
   Map map;
   KeyFrame* a = AddTestKeyFrame(&map, calibration, T_a,
                                 ProjectedKeypoints(*calibration, T_a, p_world, descriptors, true));
-  auto b_created = MakeKeyFrame(
-      &map, calibration,
-      Turned(*MakeFeatures(*calibration, ProjectedKeypoints(*calibration, T_b, p_world,
-                                                            Flipped(descriptors, 10), true)),
-             angles),
-      T_b);
+  auto b_created = MakeKeyFrame(&map, calibration,
+                                TurnedView(calibration, T_b, p_world, descriptors, angles), T_b);
   KeyFrame* b = nullptr;
   {
     const Map::WriteLock lock = map.LockForWriting();

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
 #include "rgbds/core/error.h"
@@ -242,6 +243,14 @@ inline std::size_t CountState(const RunResult& result, TrackingState state) {
 // ATE RMSE (metres) after SE(3) alignment, as `rgbds_slam eval` reports it.
 inline double AteRmse(const Trajectory& estimate, const Trajectory& reference) {
   return EvaluateTrajectory(estimate, reference).ate.translation.rmse;
+}
+
+// The loop-closing tests' premise and claim, on the drift hook's runs with and without loop
+// closing: without it the hook must really have drifted (an ATE over 3 cm; else the run with it
+// proves nothing about the correction), and loop closing must at least halve the ATE.
+inline void ExpectLoopClosingHalvesTheDrift(double ate_closed, double ate_open) {
+  EXPECT_GT(ate_open, 0.03) << "the drift hook did not drift";
+  EXPECT_LE(ate_closed, 0.5 * ate_open);
 }
 
 }  // namespace rgbds::slam::test_support

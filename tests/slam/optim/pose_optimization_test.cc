@@ -138,51 +138,50 @@ Correspondences DepthWeightedCorrespondences(double spread, unsigned seed) {
   return correspondences;
 }
 
+// The same correspondences solved from the same start with the sensor model's depth sigmas alone
+// (`fixed`) and with the adaptive depth noise (the default).
+struct BothWays {
+  PoseOptimizationResult fixed, adaptive;
+  Pose T_fixed, T_adaptive;
+};
+
+BothWays SolveBothWays(const Correspondences& correspondences, const Pose& start) {
+  BothWays both{{}, {}, start, start};
+  std::vector<PoseObservation> fixed = correspondences.observations;
+  PoseOptimizationOptions options;
+  options.adaptive_depth_noise = false;
+  both.fixed = OptimizePose(TestIntrinsics(), &fixed, &both.T_fixed, options);
+  std::vector<PoseObservation> adaptive = correspondences.observations;
+  both.adaptive = OptimizePose(TestIntrinsics(), &adaptive, &both.T_adaptive);
+  return both;
+}
+
 TEST(OptimizePose, AdaptiveDepthNoiseKeepsMatchesWhoseDepthsDisagree) {
   for (unsigned seed : {21u, 22u}) {
-    Correspondences correspondences = DepthWeightedCorrespondences(6.0, seed);
+    const Correspondences correspondences = DepthWeightedCorrespondences(6.0, seed);
     std::mt19937 random(seed);
-    const Pose start = testing::Perturb(correspondences.T_cam_world_true, 0.05, 0.05, random);
-
-    Correspondences fixed = correspondences;
-    Pose T_fixed = start;
-    PoseOptimizationOptions options;
-    options.adaptive_depth_noise = false;
-    const PoseOptimizationResult fixed_result =
-        OptimizePose(TestIntrinsics(), &fixed.observations, &T_fixed, options);
-    EXPECT_LT(fixed_result.inliers, 150) << "the sensor model alone should reject most";
-    EXPECT_EQ(fixed_result.depth_noise_scale, 1.0);
-
-    Pose T_adaptive = start;
-    const PoseOptimizationResult result =
-        OptimizePose(TestIntrinsics(), &correspondences.observations, &T_adaptive);
-    EXPECT_GE(result.inliers, 270);
-    EXPECT_GT(result.depth_noise_scale, 4.5);
-    EXPECT_LT(result.depth_noise_scale, 7.5);
-    EXPECT_LT(testing::CentreError(T_adaptive, correspondences.T_cam_world_true), 0.01);
-    EXPECT_LT(testing::RotationErrorDeg(T_adaptive, correspondences.T_cam_world_true), 0.1);
+    const BothWays both = SolveBothWays(
+        correspondences, testing::Perturb(correspondences.T_cam_world_true, 0.05, 0.05, random));
+    EXPECT_LT(both.fixed.inliers, 150) << "the sensor model alone should reject most";
+    EXPECT_EQ(both.fixed.depth_noise_scale, 1.0);
+    EXPECT_GE(both.adaptive.inliers, 270);
+    EXPECT_GT(both.adaptive.depth_noise_scale, 4.5);
+    EXPECT_LT(both.adaptive.depth_noise_scale, 7.5);
+    EXPECT_LT(testing::CentreError(both.T_adaptive, correspondences.T_cam_world_true), 0.01);
+    EXPECT_LT(testing::RotationErrorDeg(both.T_adaptive, correspondences.T_cam_world_true), 0.1);
   }
 }
 
 TEST(OptimizePose, AdaptiveDepthNoiseLeavesAFrameTheModelFits) {
-  Correspondences correspondences = DepthWeightedCorrespondences(1.0, 31);
+  const Correspondences correspondences = DepthWeightedCorrespondences(1.0, 31);
   std::mt19937 random(31);
-  const Pose start = testing::Perturb(correspondences.T_cam_world_true, 0.05, 0.05, random);
-  Correspondences fixed = correspondences;
-  Pose T_fixed = start;
-  PoseOptimizationOptions options;
-  options.adaptive_depth_noise = false;
-  const PoseOptimizationResult fixed_result =
-      OptimizePose(TestIntrinsics(), &fixed.observations, &T_fixed, options);
-
-  Pose T_adaptive = start;
-  const PoseOptimizationResult result =
-      OptimizePose(TestIntrinsics(), &correspondences.observations, &T_adaptive);
-  EXPECT_LT(result.depth_noise_scale, 1.2);
-  EXPECT_GE(result.inliers, 270);
-  EXPECT_NEAR(result.inliers, fixed_result.inliers, 10);
-  EXPECT_LT(testing::CentreError(T_adaptive, correspondences.T_cam_world_true), 0.005);
-  EXPECT_LT(testing::CentreError(T_adaptive, T_fixed), 0.002);
+  const BothWays both = SolveBothWays(
+      correspondences, testing::Perturb(correspondences.T_cam_world_true, 0.05, 0.05, random));
+  EXPECT_LT(both.adaptive.depth_noise_scale, 1.2);
+  EXPECT_GE(both.adaptive.inliers, 270);
+  EXPECT_NEAR(both.adaptive.inliers, both.fixed.inliers, 10);
+  EXPECT_LT(testing::CentreError(both.T_adaptive, correspondences.T_cam_world_true), 0.005);
+  EXPECT_LT(testing::CentreError(both.T_adaptive, both.T_fixed), 0.002);
 }
 
 TEST(OptimizePose, FewerThanThreeObservationsLeaveThePoseAndFlagAll) {
